@@ -60,6 +60,8 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--device", t.device, "auto | cpu | cuda")->capture_default_str();
   app.add_option("--time-limit", t.time_limit_s, "stop after this many seconds (0 = no limit)")->capture_default_str();
   app.add_flag("--resume", t.resume, "continue from --out/last.pt");
+  app.add_option("--init", t.init_weights, "start from these weights with a new optimiser and lr schedule")
+      ->excludes("--resume");
   app.add_option("--evaluate", evaluate, "evaluate this weights file on the held-out clips instead of training");
   app.add_option("--eval-occlusion", occlusion, "evaluation occlusion rate")->capture_default_str();
   app.add_option("--eval-noise", noise, "evaluation noise sigma (m)")->capture_default_str();

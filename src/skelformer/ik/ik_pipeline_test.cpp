@@ -235,6 +235,22 @@ TEST(Train, LossFallsAndResumeContinues) {
   EXPECT_EQ(s2.iterations, 90);
   auto w = load_skelformer_weights(t.out_dir + "/last.pt");
   EXPECT_NE(w.meta.info.find("iterations=90"), std::string::npos) << w.meta.info;
+
+  // --init: a new run (own folder, schedule from iteration 0) that starts from the trained weights, so its first
+  // losses are those of a trained model, not of the untrained one.
+  TrainOptions f = t;
+  f.resume = false;
+  f.init_weights = t.out_dir + "/last.pt";
+  f.out_dir = tmpdir("train_init");
+  f.iterations = 10;
+  f.warmup = 10;
+  auto s3 = train_skelformer(skelformer_preset("tiny"), f, body(), data);
+  EXPECT_EQ(s3.iterations, 10);
+  EXPECT_LT(s3.first_loss, 0.97 * s.first_loss) << s.first_loss << " vs " << s3.first_loss;
+  // Weights of another preset, or --init together with --resume, are errors.
+  EXPECT_THROW(train_skelformer(skelformer_preset("cpu"), f, body(), data), Error);
+  f.resume = true;
+  EXPECT_THROW(train_skelformer(skelformer_preset("tiny"), f, body(), data), Error);
 }
 
 // The shipped weights are found without being named, fit the default body, and solve clean keypoints of the

@@ -117,6 +117,8 @@ void TrainOptions::validate() const {
   SF_THROW_IF(weight_decay < 0, "train: weight_decay must be >= 0");
   SF_THROW_IF(validate_every < 1 || checkpoint_every < 1, "train: validate_every and checkpoint_every must be >= 1");
   SF_THROW_IF(out_dir.empty(), "train: an output folder for checkpoints is required");
+  SF_THROW_IF(resume && !init_weights.empty(), "train: --resume and --init exclude each other (a resumed run keeps "
+                                               "its own start)");
   SF_THROW_IF(device != "auto" && device != "cpu" && device != "cuda", "train: device must be auto, cpu or cuda");
   augment.validate();
 }
@@ -174,6 +176,19 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     best.mpjpe_mm = st.at("best_mpjpe_mm").get<double>();
     best.rotation_error_deg = st.at("best_rotation_error_deg").get<double>();
     log_info(fmt::format("train: resuming {} at iteration {}", last, start));
+  } else if (!opt.init_weights.empty()) {
+    auto w = load_skelformer_weights(opt.init_weights);
+    SF_THROW_IF(w.meta.options.to_json() != mo.to_json(),
+                "train --init: {} was trained with other model options ({} vs {})", opt.init_weights,
+                w.meta.options.to_json(), mo.to_json());
+    SF_THROW_IF(w.meta.layout != opt.layout, "train --init: {} expects layout '{}', training uses '{}'",
+                opt.init_weights, w.meta.layout, opt.layout);
+    SF_THROW_IF(w.meta.body_fingerprint != meta.body_fingerprint,
+                "train --init: {} was trained for body '{}', whose skeleton differs from '{}'", opt.init_weights,
+                w.meta.body_name, body.name);
+    torch::manual_seed(opt.seed);
+    model = w.model;  // keeps its mean pose and canonical-frame reference
+    log_info(fmt::format("train: starting from {} ({})", opt.init_weights, w.meta.info));
   } else {
     torch::manual_seed(opt.seed);
     model = SkelFormer(mo, body.parents);

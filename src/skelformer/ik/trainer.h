@@ -10,7 +10,8 @@
 // Validation on held-out clips every `validate_every` iterations under the paper's protocol (20 % occlusion,
 // sigma = 20 mm), with the mirror test; the best model (lowest validation MPVPE) is kept as best.pt.
 // Checkpoints (last.pt + last.optim.pt + state.json in out_dir) every `checkpoint_every` iterations and at the end;
-// --resume continues from them. Each iteration seeds the generator with seed + iteration, so a resumed run draws
+// --resume continues from them; init_weights starts a new run (new optimiser, new lr schedule) from trained
+// weights, e.g. to fine-tune on other data or augmentation. Each iteration seeds the generator with seed + iteration, so a resumed run draws
 // the same batches as an uninterrupted one.
 #pragma once
 
@@ -45,6 +46,7 @@ struct TrainOptions {
   int64_t validation_frames = 2000; // held-out frames used by the periodic validation
   std::string out_dir;              // checkpoints (required)
   bool resume = false;
+  std::string init_weights;         // start from these weights (fresh optimiser and schedule); not with resume
   uint64_t seed = 0;
   std::string device = "auto";      // "auto" (CUDA when available), "cpu", "cuda"
   double time_limit_s = 0;          // > 0: stop (with a checkpoint) after this much wall time
