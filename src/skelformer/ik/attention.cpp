@@ -99,4 +99,52 @@ at::Tensor ResidualHeadImpl::forward(const at::Tensor& x) {
   return output(h);
 }
 
+GroupedResidualHeadImpl::GroupedResidualHeadImpl(int64_t g, int64_t in_dim, int64_t hidden, int64_t n,
+                                                 int64_t out_dim) {
+  // LibTorch's Linear initialisation, per group: U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases.
+  auto uniform = [](std::vector<int64_t> shape, int64_t fan_in) {
+    const double a = 1.0 / std::sqrt(static_cast<double>(fan_in));
+    return torch::empty(shape).uniform_(-a, a);
+  };
+  w_in = register_parameter("w_in", uniform({g, in_dim, hidden}, in_dim));
+  b_in = register_parameter("b_in", uniform({g, hidden}, in_dim));
+  for (int64_t i = 0; i < 2 * n; ++i) {
+    w_blocks.push_back(register_parameter("w_block" + std::to_string(i), uniform({g, hidden, hidden}, hidden)));
+    b_blocks.push_back(register_parameter("b_block" + std::to_string(i), uniform({g, hidden}, hidden)));
+  }
+  w_out = register_parameter("w_out", uniform({g, hidden, out_dim}, hidden));
+  b_out = register_parameter("b_out", uniform({g, out_dim}, hidden));
+}
+
+at::Tensor GroupedResidualHeadImpl::forward(const at::Tensor& x) {
+  TORCH_CHECK(x.dim() == 3 && x.size(1) == w_in.size(0) && x.size(2) == w_in.size(1),
+              "GroupedResidualHead: input must be [B, ", w_in.size(0), ", ", w_in.size(1), "], got ", x.sizes());
+  // [G, B, *] inside: one matrix product per group.
+  auto layer = [](const at::Tensor& h, const at::Tensor& w, const at::Tensor& b) {
+    return torch::baddbmm(b.unsqueeze(1), h, w);
+  };
+  auto h = torch::relu(layer(x.transpose(0, 1), w_in, b_in));
+  for (size_t i = 0; i + 1 < w_blocks.size(); i += 2)
+    h = torch::relu(h + layer(torch::relu(layer(h, w_blocks[i], b_blocks[i])), w_blocks[i + 1], b_blocks[i + 1]));
+  return layer(h, w_out, b_out).transpose(0, 1);
+}
+
+void GroupedResidualHeadImpl::copy_from_shared(ResidualHeadImpl& shared) {
+  TORCH_CHECK(shared.blocks->size() == w_blocks.size() && shared.input->weight.size(1) == w_in.size(1) &&
+                  shared.input->weight.size(0) == w_in.size(2) && shared.output->weight.size(0) == w_out.size(2),
+              "GroupedResidualHead::copy_from_shared: the shared head has another architecture");
+  torch::NoGradGuard ng;
+  auto take = [&](at::Tensor& w, at::Tensor& b, torch::nn::Linear& l) {
+    w.copy_(l->weight.t().unsqueeze(0).expand_as(w));
+    b.copy_(l->bias.unsqueeze(0).expand_as(b));
+  };
+  take(w_in, b_in, shared.input);
+  for (size_t i = 0; i < w_blocks.size(); ++i) {
+    auto l = shared.blocks[i]->as<torch::nn::Linear>();
+    w_blocks[i].copy_(l->weight.t().unsqueeze(0).expand_as(w_blocks[i]));
+    b_blocks[i].copy_(l->bias.unsqueeze(0).expand_as(b_blocks[i]));
+  }
+  take(w_out, b_out, shared.output);
+}
+
 }  // namespace skelformer

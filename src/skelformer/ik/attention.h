@@ -17,6 +17,8 @@
 #include <torch/nn/modules/linear.h>
 #include <torch/nn/modules/normalization.h>
 
+#include <vector>
+
 namespace skelformer {
 
 /// Attention logit of a blocked key.
@@ -85,5 +87,22 @@ class ResidualHeadImpl : public torch::nn::Module {
   torch::nn::ModuleList blocks;  // pairs of Linear(H, H)
 };
 TORCH_MODULE(ResidualHead);
+
+/// The same residual MLP with its own weights for each of G groups (the pose decoder's joints): the layers are
+/// batched matrix products over the group axis, so it costs the multiply-adds of the shared head and holds G
+/// times its parameters. Weights are stored input-major: w_in [G, in, H], w_blocks[i] [G, H, H],
+/// w_out [G, H, out], biases [G, n].
+class GroupedResidualHeadImpl : public torch::nn::Module {
+ public:
+  GroupedResidualHeadImpl(int64_t groups, int64_t in_dim, int64_t hidden, int64_t blocks, int64_t out_dim);
+  /// x [B, G, in] -> [B, G, out].
+  at::Tensor forward(const at::Tensor& x);
+  /// Every group takes the weights of `shared` (the same architecture): the grouped head then computes exactly
+  /// what `shared` computes, and training can specialise it per group from there.
+  void copy_from_shared(ResidualHeadImpl& shared);
+  at::Tensor w_in, b_in, w_out, b_out;
+  std::vector<at::Tensor> w_blocks, b_blocks;
+};
+TORCH_MODULE(GroupedResidualHead);
 
 }  // namespace skelformer

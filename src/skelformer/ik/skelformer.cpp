@@ -67,7 +67,10 @@ SkelFormerImpl::SkelFormerImpl(const SkelFormerOptions& o, const std::vector<int
   pose_decoder = register_module("pose_decoder", torch::nn::ModuleList());
   for (int i = 0; i < o.pose_blocks; ++i)
     pose_decoder->push_back(DecoderBlock(E, o.heads, o.ffn, o.dropout, /*self_attention=*/true));
-  pose_head = register_module("pose_head", ResidualHead(E, o.head_hidden, o.head_blocks, 9));
+  if (o.per_joint_head)
+    joint_head = register_module("joint_head", GroupedResidualHead(o.num_joints, E, o.head_hidden, o.head_blocks, 9));
+  else
+    pose_head = register_module("pose_head", ResidualHead(E, o.head_hidden, o.head_blocks, 9));
   shape_query = register_parameter("shape_query", torch::randn({1, E}) * 0.02);
   shape_decoder = register_module("shape_decoder", torch::nn::ModuleList());
   for (int i = 0; i < o.shape_blocks; ++i)
@@ -76,8 +79,13 @@ SkelFormerImpl::SkelFormerImpl(const SkelFormerOptions& o, const std::vector<int
   // Zero output layers: the untrained model predicts the mean pose and the mean shape.
   {
     torch::NoGradGuard ng;
-    pose_head->output->weight.zero_();
-    pose_head->output->bias.zero_();
+    if (joint_head) {
+      joint_head->w_out.zero_();
+      joint_head->b_out.zero_();
+    } else {
+      pose_head->output->weight.zero_();
+      pose_head->output->bias.zero_();
+    }
     shape_head->output->weight.zero_();
     shape_head->output->bias.zero_();
   }
@@ -137,7 +145,7 @@ SkelFormerOutput SkelFormerImpl::forward(const at::Tensor& keypoints, const at::
   auto q = query_embed(joint_query->weight).unsqueeze(0).expand({B, J, options.hidden});
   at::Tensor bias = self_bias.numel() > 0 ? self_bias : at::Tensor();
   for (const auto& m : *pose_decoder) q = m->as<DecoderBlock>()->forward(q, x, hidden_mask, bias);
-  auto M = pose_head(q).view({B, J, 3, 3}) + torch::eye(3, q.options());
+  auto M = (joint_head ? joint_head(q) : pose_head(q)).view({B, J, 3, 3}) + torch::eye(3, q.options());
   auto delta = svd_orthogonalize(M);
   at::Tensor rotations;
   if (options.global_rotations) {
@@ -163,6 +171,26 @@ SkelFormerOutput SkelFormerImpl::forward(const at::Tensor& keypoints, const at::
   for (const auto& m : *shape_decoder) s = m->as<DecoderBlock>()->forward(s, x, hidden_mask, at::Tensor());
   auto betas = shape_head(s.squeeze(1));
   return {rotations, betas};
+}
+
+SkelFormer with_per_joint_head(SkelFormer& shared) {
+  SF_THROW_IF(shared->options.per_joint_head, "with_per_joint_head: the model has per-joint heads already");
+  auto o = shared->options;
+  o.per_joint_head = true;
+  SkelFormer grown(o, shared->parents);
+  grown->to(shared->mean_pose.device());
+  torch::NoGradGuard ng;
+  auto src = shared->named_parameters(), dst = grown->named_parameters();
+  for (auto& p : dst) {
+    if (p.key().rfind("joint_head.", 0) == 0) continue;
+    const auto* s = src.find(p.key());
+    SF_THROW_IF(s == nullptr, "with_per_joint_head: no parameter '{}' in the shared model", p.key());
+    p.value().copy_(*s);
+  }
+  auto src_b = shared->named_buffers(), dst_b = grown->named_buffers();
+  for (auto& b : dst_b) b.value().copy_(src_b[b.key()]);
+  grown->joint_head->copy_from_shared(*shared->pose_head);
+  return grown;
 }
 
 SkelFormerOutput infer(SkelFormer& model, const at::Tensor& kp, const at::Tensor& vis) {

@@ -11,8 +11,9 @@
 //                 occlusion key-masking -> skeletal tokens.
 // Pose decoder:   J learned joint queries (ID embedding -> Linear); blocks of self-attention limited to joints at
 //                 kinematic-tree distance < d (d = options.kinematic_distance, 0 = unlimited), cross-attention to
-//                 the tokens under the occlusion mask, FFN; a residual head shared by all joints gives
-//                 M = I + head(x) [3, 3], and dTheta = svd_orthogonalize(M) (Eq. 1).
+//                 the tokens under the occlusion mask, FFN; a residual head shared by all joints (or, with
+//                 options.per_joint_head, one per joint) gives M = I + head(x) [3, 3], and
+//                 dTheta = svd_orthogonalize(M) (Eq. 1).
 // Rotation normalisation (Sec. 3.4): Theta = Theta_m dTheta with the mean pose Theta_m (buffer `mean_pose`).
 // Shape decoder:  one learned query, cross-attention + FFN blocks only, residual head -> betas.
 //
@@ -67,7 +68,8 @@ class SkelFormerImpl : public torch::nn::Module {
   torch::nn::Embedding joint_query{nullptr};  // [J, id] pose-decoder queries
   torch::nn::Linear query_embed{nullptr};     // id -> hidden
   torch::nn::ModuleList pose_decoder;         // DecoderBlock (with self-attention) x pose_blocks
-  ResidualHead pose_head{nullptr};            // hidden -> 9 (shared by the joints)
+  ResidualHead pose_head{nullptr};            // hidden -> 9 (shared by the joints); null with per_joint_head
+  GroupedResidualHead joint_head{nullptr};    // [J] x (hidden -> 9) with per_joint_head, else null
   at::Tensor shape_query;                     // [1, hidden] the shape decoder's single query
   torch::nn::ModuleList shape_decoder;        // DecoderBlock (cross-attention only) x shape_blocks
   ResidualHead shape_head{nullptr};           // hidden -> S
@@ -77,6 +79,11 @@ class SkelFormerImpl : public torch::nn::Module {
   at::Tensor frame_weights;                   // buffer [K] their weights in the frame fit
 };
 TORCH_MODULE(SkelFormer);
+
+/// The same network with options.per_joint_head: every joint's head starts as a copy of `shared`'s shared head
+/// and every other parameter and buffer is copied, so both compute the same outputs. `shared` must not have
+/// per_joint_head already. Used to grow a trained model's capacity before training on (train --init).
+SkelFormer with_per_joint_head(SkelFormer& shared);
 
 /// Inference without gradients, same result as model->forward(): on the CPU a batch of at least 2 x 64 frames is
 /// split into one part per intra-op thread, and each thread runs the whole network on its part with

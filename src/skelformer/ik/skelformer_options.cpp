@@ -108,7 +108,8 @@ std::string SkelFormerOptions::to_json() const {
             {"kinematic_distance", kinematic_distance},
             {"dropout", dropout},
             {"canonical_frame", canonical_frame},
-            {"global_rotations", global_rotations}};
+            {"global_rotations", global_rotations},
+            {"per_joint_head", per_joint_head}};
   return j.dump();
 }
 
@@ -147,6 +148,7 @@ SkelFormerOptions SkelFormerOptions::from_json(const std::string& text, const st
   take(j, "dropout", o.dropout, what);
   take(j, "canonical_frame", o.canonical_frame, what);
   take(j, "global_rotations", o.global_rotations, what);
+  take(j, "per_joint_head", o.per_joint_head, what);
   if (!j.empty()) {
     std::string keys;
     for (auto& [k, v] : j.items()) keys += (keys.empty() ? "" : ", ") + k;

@@ -29,6 +29,8 @@ struct SkelFormerOptions {
   bool canonical_frame = true;  // rotate the input into the torso's frame first (canonical_frame.h)
   bool global_rotations = false; // the head predicts each joint's rotation in the (canonical) body frame,
                                  // G = G_m dG, and local ones follow from the tree; false = local (paper)
+  bool per_joint_head = false;   // the pose head has its own weights for every joint (same multiply-adds,
+                                 // J times the head's parameters); false = one head shared by the joints (paper)
 
   /// Throws Error naming `what` for a non-positive size, hidden % heads != 0, negative distance, ...
   void validate(const std::string& what) const;

@@ -55,6 +55,44 @@ TEST(GlobalRotations, ZeroHeadsGiveTheMeanPoseAndLocalsFollowTheTree) {
   EXPECT_THROW(SkelFormer(o, std::vector<int64_t>(52, 0)), Error);
 }
 
+// per_joint_head: grown from a trained shared head it computes the same answer; then each joint's head is its
+// own (changing joint 5's output bias turns joint 5 only), and the options round-trip through JSON.
+TEST(PerJointHead, GrowsFromTheSharedHeadAndSpecialisesPerJoint) {
+  torch::manual_seed(8);
+  auto o = skelformer_preset("tiny");
+  SkelFormer shared(o, smplh_parents());
+  shared->set_mean_pose(axis_angle_to_matrix(torch::randn({52, 3}) * 0.3));
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : shared->parameters()) p.add_(torch::randn_like(p) * 0.05);  // "trained" weights
+  }
+  shared->eval();
+  auto grown = with_per_joint_head(shared);
+  grown->eval();
+  EXPECT_TRUE(grown->options.per_joint_head);
+  EXPECT_FALSE(grown->pose_head);
+  EXPECT_GT(grown->num_parameters(), shared->num_parameters());
+  torch::NoGradGuard ng;
+  auto kp = torch::randn({4, 65, 3}) * 0.3;
+  auto vis = torch::rand({4, 65}) > 0.2;
+  auto a = shared->forward(kp, vis), b = grown->forward(kp, vis);
+  EXPECT_TRUE(torch::allclose(a.rotations, b.rotations, 1e-5, 1e-5));
+  EXPECT_TRUE(torch::allclose(a.betas, b.betas, 1e-5, 1e-5));
+  grown->joint_head->b_out[5].add_(0.3);
+  auto c = grown->forward(kp, vis);
+  auto changed = (c.rotations - b.rotations).abs().amax({0, 2, 3}) > 1e-4;  // [52]
+  EXPECT_TRUE(changed[5].item<bool>());
+  EXPECT_EQ(changed.sum().item<int64_t>(), 1);
+  EXPECT_THROW(with_per_joint_head(grown), Error);
+  auto back = SkelFormerOptions::from_json(grown->options.to_json(), "test");
+  EXPECT_TRUE(back.per_joint_head);
+  // A fresh per-joint model starts at the mean pose (zero output layers), like the shared one.
+  SkelFormer fresh(back, smplh_parents());
+  fresh->eval();
+  auto r = fresh->forward(kp, vis).rotations;
+  EXPECT_TRUE(torch::allclose(r.slice(1, 1), fresh->mean_pose.slice(0, 1).expand({4, 51, 3, 3}), 1e-5, 1e-5));
+}
+
 TEST(Attention, MatchesLibTorchMultiheadAttention) {
   torch::manual_seed(3);
   const int64_t B = 3, Lq = 5, Lk = 7, E = 16, H = 4;

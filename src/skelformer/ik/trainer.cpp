@@ -178,7 +178,10 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     log_info(fmt::format("train: resuming {} at iteration {}", last, start));
   } else if (!opt.init_weights.empty()) {
     auto w = load_skelformer_weights(opt.init_weights);
-    SF_THROW_IF(w.meta.options.to_json() != mo.to_json(),
+    auto grown = w.meta.options;
+    grown.per_joint_head = true;
+    const bool grow = !w.meta.options.per_joint_head && mo.per_joint_head && grown.to_json() == mo.to_json();
+    SF_THROW_IF(!grow && w.meta.options.to_json() != mo.to_json(),
                 "train --init: {} was trained with other model options ({} vs {})", opt.init_weights,
                 w.meta.options.to_json(), mo.to_json());
     SF_THROW_IF(w.meta.layout != opt.layout, "train --init: {} expects layout '{}', training uses '{}'",
@@ -187,8 +190,10 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
                 "train --init: {} was trained for body '{}', whose skeleton differs from '{}'", opt.init_weights,
                 w.meta.body_name, body.name);
     torch::manual_seed(opt.seed);
-    model = w.model;  // keeps its mean pose and canonical-frame reference
-    log_info(fmt::format("train: starting from {} ({})", opt.init_weights, w.meta.info));
+    // Keeps its mean pose and canonical-frame reference; a shared pose head may grow into per-joint copies.
+    model = grow ? with_per_joint_head(w.model) : w.model;
+    log_info(fmt::format("train: starting from {} ({}){}", opt.init_weights, w.meta.info,
+                         grow ? ", shared pose head copied to every joint" : ""));
   } else {
     torch::manual_seed(opt.seed);
     model = SkelFormer(mo, body.parents);
