@@ -56,8 +56,9 @@ void BM_DetectTracked(benchmark::State& state, const char* model, bool hands) {
     auto r = det.process(*demo_frame(), track);
     benchmark::DoNotOptimize(r.keypoints);
   }
-  state.counters["ms_per_view"] = benchmark::Counter(1e-3 * state.iterations(),
-                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  // The time column is the time per view; this is its inverse (an inverted rate would print with a bogus "s").
+  state.counters["views_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                     benchmark::Counter::kIsRate);
 }
 
 void BM_PersonDetector(benchmark::State& state) {

@@ -61,7 +61,7 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--time-limit", t.time_limit_s, "stop after this many seconds (0 = no limit)")->capture_default_str();
   app.add_flag("--resume", t.resume, "continue from --out/last.pt");
   app.add_option("--init", t.init_weights, "start from these weights with a new optimiser and lr schedule (same options, or the same with "
-                 "per_joint_head added: the shared head is copied to every joint)")
+                 "per_joint_head / per_joint_ffn added: the shared layers are copied to every joint)")
       ->excludes("--resume");
   app.add_option("--evaluate", evaluate, "evaluate this weights file on the held-out clips instead of training");
   app.add_option("--eval-occlusion", occlusion, "evaluation occlusion rate")->capture_default_str();

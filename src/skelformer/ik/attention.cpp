@@ -61,14 +61,18 @@ at::Tensor EncoderBlockImpl::forward(const at::Tensor& x, const at::Tensor& key_
   return norm2(y + drop(ffn(y)));
 }
 
-DecoderBlockImpl::DecoderBlockImpl(int64_t e, int64_t h, int64_t f, double dropout, bool self_attention)
+DecoderBlockImpl::DecoderBlockImpl(int64_t e, int64_t h, int64_t f, double dropout, bool self_attention,
+                                   int64_t ffn_groups)
     : has_self_attention(self_attention) {
   if (self_attention) {
     self_attn = register_module("self_attn", MultiHeadAttention(e, h));
     norm1 = register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({e})));
   }
   cross_attn = register_module("cross_attn", MultiHeadAttention(e, h));
-  ffn = register_module("ffn", FeedForward(e, f, dropout));
+  if (ffn_groups > 0)
+    grouped_ffn = register_module("grouped_ffn", GroupedResidualHead(ffn_groups, e, f, 0, e));
+  else
+    ffn = register_module("ffn", FeedForward(e, f, dropout));
   norm2 = register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({e})));
   norm3 = register_module("norm3", torch::nn::LayerNorm(torch::nn::LayerNormOptions({e})));
   drop = register_module("drop", torch::nn::Dropout(dropout));
@@ -79,7 +83,7 @@ at::Tensor DecoderBlockImpl::forward(const at::Tensor& x, const at::Tensor& memo
   auto y = x;
   if (has_self_attention) y = norm1(y + drop(self_attn->forward(y, y, y, at::Tensor(), self_bias)));
   y = norm2(y + drop(cross_attn->forward(y, memory, memory, memory_mask)));
-  return norm3(y + drop(ffn(y)));
+  return norm3(y + drop(grouped_ffn ? grouped_ffn(y) : ffn(y)));
 }
 
 ResidualHeadImpl::ResidualHeadImpl(int64_t in_dim, int64_t hidden, int64_t n, int64_t out_dim) {
@@ -145,6 +149,17 @@ void GroupedResidualHeadImpl::copy_from_shared(ResidualHeadImpl& shared) {
     b_blocks[i].copy_(l->bias.unsqueeze(0).expand_as(b_blocks[i]));
   }
   take(w_out, b_out, shared.output);
+}
+
+void GroupedResidualHeadImpl::copy_from_shared(FeedForwardImpl& shared) {
+  TORCH_CHECK(w_blocks.empty() && shared.fc1->weight.size(1) == w_in.size(1) &&
+                  shared.fc1->weight.size(0) == w_in.size(2) && shared.fc2->weight.size(0) == w_out.size(2),
+              "GroupedResidualHead::copy_from_shared: the feed-forward layer has another architecture");
+  torch::NoGradGuard ng;
+  w_in.copy_(shared.fc1->weight.t().unsqueeze(0).expand_as(w_in));
+  b_in.copy_(shared.fc1->bias.unsqueeze(0).expand_as(b_in));
+  w_out.copy_(shared.fc2->weight.t().unsqueeze(0).expand_as(w_out));
+  b_out.copy_(shared.fc2->bias.unsqueeze(0).expand_as(b_out));
 }
 
 }  // namespace skelformer

@@ -48,35 +48,6 @@ class FeedForwardImpl : public torch::nn::Module {
 };
 TORCH_MODULE(FeedForward);
 
-/// Encoder block (post-norm, as in the paper's Fig. 2): x = LN(x + SA(x)); x = LN(x + FFN(x)).
-class EncoderBlockImpl : public torch::nn::Module {
- public:
-  EncoderBlockImpl(int64_t embed_dim, int64_t heads, int64_t ffn_dim, double dropout);
-  /// x [B, L, E], key_mask [B, L] -> [B, L, E].
-  at::Tensor forward(const at::Tensor& x, const at::Tensor& key_mask);
-  MultiHeadAttention self_attn{nullptr};
-  FeedForward ffn{nullptr};
-  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr};
-  torch::nn::Dropout drop{nullptr};
-};
-TORCH_MODULE(EncoderBlock);
-
-/// Decoder block: optional masked self-attention over the queries, cross-attention to the memory (the
-/// skeletal tokens, occluded ones hidden), FFN; each followed by add & LayerNorm.
-class DecoderBlockImpl : public torch::nn::Module {
- public:
-  DecoderBlockImpl(int64_t embed_dim, int64_t heads, int64_t ffn_dim, double dropout, bool self_attention);
-  /// x [B, Lq, E], memory [B, Lk, E], memory_mask [B, Lk] bool, self_bias [Lq, Lq] -> [B, Lq, E].
-  at::Tensor forward(const at::Tensor& x, const at::Tensor& memory, const at::Tensor& memory_mask,
-                     const at::Tensor& self_bias);
-  bool has_self_attention;
-  MultiHeadAttention self_attn{nullptr}, cross_attn{nullptr};
-  FeedForward ffn{nullptr};
-  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
-  torch::nn::Dropout drop{nullptr};
-};
-TORCH_MODULE(DecoderBlock);
-
 /// Residual MLP head: in -> H, `blocks` x [H -> H -> H with a skip], -> out. ReLU activations.
 class ResidualHeadImpl : public torch::nn::Module {
  public:
@@ -100,9 +71,45 @@ class GroupedResidualHeadImpl : public torch::nn::Module {
   /// Every group takes the weights of `shared` (the same architecture): the grouped head then computes exactly
   /// what `shared` computes, and training can specialise it per group from there.
   void copy_from_shared(ResidualHeadImpl& shared);
+  /// The same for a shared FeedForward (a grouped head with 0 blocks is that MLP: in -> H -> in, ReLU).
+  void copy_from_shared(FeedForwardImpl& shared);
   at::Tensor w_in, b_in, w_out, b_out;
   std::vector<at::Tensor> w_blocks, b_blocks;
 };
 TORCH_MODULE(GroupedResidualHead);
+
+/// Encoder block (post-norm, as in the paper's Fig. 2): x = LN(x + SA(x)); x = LN(x + FFN(x)).
+class EncoderBlockImpl : public torch::nn::Module {
+ public:
+  EncoderBlockImpl(int64_t embed_dim, int64_t heads, int64_t ffn_dim, double dropout);
+  /// x [B, L, E], key_mask [B, L] -> [B, L, E].
+  at::Tensor forward(const at::Tensor& x, const at::Tensor& key_mask);
+  MultiHeadAttention self_attn{nullptr};
+  FeedForward ffn{nullptr};
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr};
+  torch::nn::Dropout drop{nullptr};
+};
+TORCH_MODULE(EncoderBlock);
+
+/// Decoder block: optional masked self-attention over the queries, cross-attention to the memory (the
+/// skeletal tokens, occluded ones hidden), FFN; each followed by add & LayerNorm. With `ffn_groups` > 0 the FFN
+/// has its own weights for each of that many queries (`grouped_ffn`, no dropout) instead of the shared `ffn`.
+class DecoderBlockImpl : public torch::nn::Module {
+ public:
+  DecoderBlockImpl(int64_t embed_dim, int64_t heads, int64_t ffn_dim, double dropout, bool self_attention,
+                   int64_t ffn_groups = 0);
+  /// x [B, Lq, E], memory [B, Lk, E], memory_mask [B, Lk] bool, self_bias [Lq, Lq] -> [B, Lq, E].
+  at::Tensor forward(const at::Tensor& x, const at::Tensor& memory, const at::Tensor& memory_mask,
+                     const at::Tensor& self_bias);
+  bool has_self_attention;
+  MultiHeadAttention self_attn{nullptr}, cross_attn{nullptr};
+  FeedForward ffn{nullptr};                  // null with ffn_groups
+  GroupedResidualHead grouped_ffn{nullptr};  // [groups] x (E -> F -> E) with ffn_groups, else null
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr}, norm3{nullptr};
+  torch::nn::Dropout drop{nullptr};
+};
+TORCH_MODULE(DecoderBlock);
+
+
 
 }  // namespace skelformer

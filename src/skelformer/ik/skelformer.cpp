@@ -66,7 +66,8 @@ SkelFormerImpl::SkelFormerImpl(const SkelFormerOptions& o, const std::vector<int
   query_embed = register_module("query_embed", torch::nn::Linear(o.id_embedding, E));
   pose_decoder = register_module("pose_decoder", torch::nn::ModuleList());
   for (int i = 0; i < o.pose_blocks; ++i)
-    pose_decoder->push_back(DecoderBlock(E, o.heads, o.ffn, o.dropout, /*self_attention=*/true));
+    pose_decoder->push_back(DecoderBlock(E, o.heads, o.ffn, o.dropout, /*self_attention=*/true,
+                                         o.per_joint_ffn ? o.num_joints : 0));
   if (o.per_joint_head)
     joint_head = register_module("joint_head", GroupedResidualHead(o.num_joints, E, o.head_hidden, o.head_blocks, 9));
   else
@@ -173,23 +174,31 @@ SkelFormerOutput SkelFormerImpl::forward(const at::Tensor& keypoints, const at::
   return {rotations, betas};
 }
 
-SkelFormer with_per_joint_head(SkelFormer& shared) {
-  SF_THROW_IF(shared->options.per_joint_head, "with_per_joint_head: the model has per-joint heads already");
-  auto o = shared->options;
-  o.per_joint_head = true;
-  SkelFormer grown(o, shared->parents);
-  grown->to(shared->mean_pose.device());
+SkelFormer grow_per_joint(SkelFormer& src, const SkelFormerOptions& target) {
+  const auto& so = src->options;
+  SF_THROW_IF((so.per_joint_head && !target.per_joint_head) || (so.per_joint_ffn && !target.per_joint_ffn),
+              "grow_per_joint: per-joint layers can be added, not removed");
+  auto same = target;
+  same.per_joint_head = so.per_joint_head;
+  same.per_joint_ffn = so.per_joint_ffn;
+  same.preset = so.preset;
+  SF_THROW_IF(same.to_json() != so.to_json(), "grow_per_joint: the options differ in more than the per-joint switches "
+              "({} vs {})", so.to_json(), target.to_json());
+  SkelFormer grown(target, src->parents);
+  grown->to(src->mean_pose.device());
   torch::NoGradGuard ng;
-  auto src = shared->named_parameters(), dst = grown->named_parameters();
-  for (auto& p : dst) {
-    if (p.key().rfind("joint_head.", 0) == 0) continue;
-    const auto* s = src.find(p.key());
-    SF_THROW_IF(s == nullptr, "with_per_joint_head: no parameter '{}' in the shared model", p.key());
-    p.value().copy_(*s);
+  auto from = src->named_parameters();
+  for (auto& p : grown->named_parameters()) {
+    const auto* s = from.find(p.key());
+    if (s != nullptr) p.value().copy_(*s);  // grouped layers have other names and are filled below
   }
-  auto src_b = shared->named_buffers(), dst_b = grown->named_buffers();
-  for (auto& b : dst_b) b.value().copy_(src_b[b.key()]);
-  grown->joint_head->copy_from_shared(*shared->pose_head);
+  auto from_b = src->named_buffers();
+  for (auto& b : grown->named_buffers()) b.value().copy_(from_b[b.key()]);
+  if (!so.per_joint_head && target.per_joint_head) grown->joint_head->copy_from_shared(*src->pose_head);
+  if (!so.per_joint_ffn && target.per_joint_ffn)
+    for (size_t i = 0; i < grown->pose_decoder->size(); ++i)
+      grown->pose_decoder[i]->as<DecoderBlock>()->grouped_ffn->copy_from_shared(
+          *src->pose_decoder[i]->as<DecoderBlock>()->ffn);
   return grown;
 }
 

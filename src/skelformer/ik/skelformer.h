@@ -80,10 +80,11 @@ class SkelFormerImpl : public torch::nn::Module {
 };
 TORCH_MODULE(SkelFormer);
 
-/// The same network with options.per_joint_head: every joint's head starts as a copy of `shared`'s shared head
-/// and every other parameter and buffer is copied, so both compute the same outputs. `shared` must not have
-/// per_joint_head already. Used to grow a trained model's capacity before training on (train --init).
-SkelFormer with_per_joint_head(SkelFormer& shared);
+/// `src` grown to `target`, which may switch on per_joint_head and/or per_joint_ffn and must otherwise equal
+/// src's options: every joint's new head / FFN starts as a copy of the shared one and every other parameter and
+/// buffer is copied, so both compute the same outputs. Grows a trained model's capacity before training on
+/// (train --init).
+SkelFormer grow_per_joint(SkelFormer& src, const SkelFormerOptions& target);
 
 /// Inference without gradients, same result as model->forward(): on the CPU a batch of at least 2 x 64 frames is
 /// split into one part per intra-op thread, and each thread runs the whole network on its part with

@@ -109,7 +109,8 @@ std::string SkelFormerOptions::to_json() const {
             {"dropout", dropout},
             {"canonical_frame", canonical_frame},
             {"global_rotations", global_rotations},
-            {"per_joint_head", per_joint_head}};
+            {"per_joint_head", per_joint_head},
+            {"per_joint_ffn", per_joint_ffn}};
   return j.dump();
 }
 
@@ -149,6 +150,7 @@ SkelFormerOptions SkelFormerOptions::from_json(const std::string& text, const st
   take(j, "canonical_frame", o.canonical_frame, what);
   take(j, "global_rotations", o.global_rotations, what);
   take(j, "per_joint_head", o.per_joint_head, what);
+  take(j, "per_joint_ffn", o.per_joint_ffn, what);
   if (!j.empty()) {
     std::string keys;
     for (auto& [k, v] : j.items()) keys += (keys.empty() ? "" : ", ") + k;

@@ -31,6 +31,8 @@ struct SkelFormerOptions {
                                  // G = G_m dG, and local ones follow from the tree; false = local (paper)
   bool per_joint_head = false;   // the pose head has its own weights for every joint (same multiply-adds,
                                  // J times the head's parameters); false = one head shared by the joints (paper)
+  bool per_joint_ffn = false;    // the pose decoder's feed-forward layers have their own weights per joint
+                                 // (same multiply-adds); false = shared (paper)
 
   /// Throws Error naming `what` for a non-positive size, hidden % heads != 0, negative distance, ...
   void validate(const std::string& what) const;

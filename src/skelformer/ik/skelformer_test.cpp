@@ -55,9 +55,9 @@ TEST(GlobalRotations, ZeroHeadsGiveTheMeanPoseAndLocalsFollowTheTree) {
   EXPECT_THROW(SkelFormer(o, std::vector<int64_t>(52, 0)), Error);
 }
 
-// per_joint_head: grown from a trained shared head it computes the same answer; then each joint's head is its
-// own (changing joint 5's output bias turns joint 5 only), and the options round-trip through JSON.
-TEST(PerJointHead, GrowsFromTheSharedHeadAndSpecialisesPerJoint) {
+// per_joint_head / per_joint_ffn: grown from a trained shared model it computes the same answer; then each
+// joint's head is its own (changing joint 5's output bias turns joint 5 only), and the options round-trip.
+TEST(PerJointLayers, GrowFromTheSharedModelAndSpecialisePerJoint) {
   torch::manual_seed(8);
   auto o = skelformer_preset("tiny");
   SkelFormer shared(o, smplh_parents());
@@ -67,10 +67,15 @@ TEST(PerJointHead, GrowsFromTheSharedHeadAndSpecialisesPerJoint) {
     for (auto& p : shared->parameters()) p.add_(torch::randn_like(p) * 0.05);  // "trained" weights
   }
   shared->eval();
-  auto grown = with_per_joint_head(shared);
+  auto target = o;
+  target.per_joint_head = true;
+  target.per_joint_ffn = true;
+  auto grown = grow_per_joint(shared, target);
   grown->eval();
   EXPECT_TRUE(grown->options.per_joint_head);
   EXPECT_FALSE(grown->pose_head);
+  EXPECT_TRUE(grown->pose_decoder[0]->as<DecoderBlock>()->grouped_ffn);
+  EXPECT_FALSE(grown->shape_decoder[0]->as<DecoderBlock>()->grouped_ffn);  // one query: stays shared
   EXPECT_GT(grown->num_parameters(), shared->num_parameters());
   torch::NoGradGuard ng;
   auto kp = torch::randn({4, 65, 3}) * 0.3;
@@ -83,9 +88,13 @@ TEST(PerJointHead, GrowsFromTheSharedHeadAndSpecialisesPerJoint) {
   auto changed = (c.rotations - b.rotations).abs().amax({0, 2, 3}) > 1e-4;  // [52]
   EXPECT_TRUE(changed[5].item<bool>());
   EXPECT_EQ(changed.sum().item<int64_t>(), 1);
-  EXPECT_THROW(with_per_joint_head(grown), Error);
+  EXPECT_THROW(grow_per_joint(grown, o), Error);  // per-joint layers cannot be removed
+  auto wider = target;
+  wider.hidden = 32;
+  EXPECT_THROW(grow_per_joint(shared, wider), Error);  // nor other options changed
   auto back = SkelFormerOptions::from_json(grown->options.to_json(), "test");
   EXPECT_TRUE(back.per_joint_head);
+  EXPECT_TRUE(back.per_joint_ffn);
   // A fresh per-joint model starts at the mean pose (zero output layers), like the shared one.
   SkelFormer fresh(back, smplh_parents());
   fresh->eval();

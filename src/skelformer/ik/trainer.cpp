@@ -179,8 +179,11 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   } else if (!opt.init_weights.empty()) {
     auto w = load_skelformer_weights(opt.init_weights);
     auto grown = w.meta.options;
-    grown.per_joint_head = true;
-    const bool grow = !w.meta.options.per_joint_head && mo.per_joint_head && grown.to_json() == mo.to_json();
+    grown.per_joint_head = mo.per_joint_head;
+    grown.per_joint_ffn = mo.per_joint_ffn;
+    const bool grow = grown.to_json() == mo.to_json() && w.meta.options.to_json() != mo.to_json() &&
+                      (mo.per_joint_head || !w.meta.options.per_joint_head) &&
+                      (mo.per_joint_ffn || !w.meta.options.per_joint_ffn);
     SF_THROW_IF(!grow && w.meta.options.to_json() != mo.to_json(),
                 "train --init: {} was trained with other model options ({} vs {})", opt.init_weights,
                 w.meta.options.to_json(), mo.to_json());
@@ -191,9 +194,9 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
                 w.meta.body_name, body.name);
     torch::manual_seed(opt.seed);
     // Keeps its mean pose and canonical-frame reference; a shared pose head may grow into per-joint copies.
-    model = grow ? with_per_joint_head(w.model) : w.model;
+    model = grow ? grow_per_joint(w.model, mo) : w.model;
     log_info(fmt::format("train: starting from {} ({}){}", opt.init_weights, w.meta.info,
-                         grow ? ", shared pose head copied to every joint" : ""));
+                         grow ? ", shared layers copied to every joint" : ""));
   } else {
     torch::manual_seed(opt.seed);
     model = SkelFormer(mo, body.parents);
