@@ -255,7 +255,7 @@ TEST(Train, LossFallsAndResumeContinues) {
 
 // The shipped weights are found without being named, fit the default body, and solve clean keypoints of the
 // demo poses (rest, walk, reach) seen from any heading: the local rotations do not depend on the heading (the
-// canonical frame), and the joints land near the truth (16 mm MPJPE for the weights trained on 2026-12-16).
+// canonical frame), and the joints land near the truth (16.0 mm MPJPE for the weights shipped on 2026-12-16).
 TEST(ShippedWeights, SolveTheDemoPosesFromAnyHeading) {
   const std::string path = resolve_weights_path("", SKELFORMER_SOURCE_DIR);
   IkSolver solver(load_skelformer_weights(path), body(), path);
@@ -276,6 +276,7 @@ TEST(ShippedWeights, SolveTheDemoPosesFromAnyHeading) {
   auto r = solver.solve(kp, torch::ones({F, 65}), "wholebody65");
   auto gt = forward(body(), R, torch::zeros({F, 16}), trans);
   const double mpjpe_mm = 1000 * (r.joints - gt.joints).norm(2, -1).mean().item<double>();
+  RecordProperty("mpjpe_mm", std::to_string(mpjpe_mm));
   EXPECT_LT(mpjpe_mm, 30.0) << "MPJPE " << mpjpe_mm << " mm";
   for (int64_t v = 1; v < 3; ++v) {
     auto a = r.rotations.slice(0, 0, P).slice(1, 1), b = r.rotations.slice(0, v * P, (v + 1) * P).slice(1, 1);
