@@ -133,22 +133,23 @@ at::Tensor GroupedResidualHeadImpl::forward(const at::Tensor& x) {
   return layer(h, w_out, b_out).transpose(0, 1);
 }
 
+namespace {
+// Every group of (w [G, in, out], b [G, out]) takes the shared layer's weight [out, in] and bias [out].
+void copy_linear_to_groups(at::Tensor& w, at::Tensor& b, const torch::nn::LinearImpl& l) {
+  w.copy_(l.weight.t().unsqueeze(0).expand_as(w));
+  b.copy_(l.bias.unsqueeze(0).expand_as(b));
+}
+}  // namespace
+
 void GroupedResidualHeadImpl::copy_from_shared(ResidualHeadImpl& shared) {
   TORCH_CHECK(shared.blocks->size() == w_blocks.size() && shared.input->weight.size(1) == w_in.size(1) &&
                   shared.input->weight.size(0) == w_in.size(2) && shared.output->weight.size(0) == w_out.size(2),
               "GroupedResidualHead::copy_from_shared: the shared head has another architecture");
   torch::NoGradGuard ng;
-  auto take = [&](at::Tensor& w, at::Tensor& b, torch::nn::Linear& l) {
-    w.copy_(l->weight.t().unsqueeze(0).expand_as(w));
-    b.copy_(l->bias.unsqueeze(0).expand_as(b));
-  };
-  take(w_in, b_in, shared.input);
-  for (size_t i = 0; i < w_blocks.size(); ++i) {
-    auto l = shared.blocks[i]->as<torch::nn::Linear>();
-    w_blocks[i].copy_(l->weight.t().unsqueeze(0).expand_as(w_blocks[i]));
-    b_blocks[i].copy_(l->bias.unsqueeze(0).expand_as(b_blocks[i]));
-  }
-  take(w_out, b_out, shared.output);
+  copy_linear_to_groups(w_in, b_in, *shared.input);
+  for (size_t i = 0; i < w_blocks.size(); ++i)
+    copy_linear_to_groups(w_blocks[i], b_blocks[i], *shared.blocks[i]->as<torch::nn::Linear>());
+  copy_linear_to_groups(w_out, b_out, *shared.output);
 }
 
 void GroupedResidualHeadImpl::copy_from_shared(FeedForwardImpl& shared) {
@@ -156,10 +157,8 @@ void GroupedResidualHeadImpl::copy_from_shared(FeedForwardImpl& shared) {
                   shared.fc1->weight.size(0) == w_in.size(2) && shared.fc2->weight.size(0) == w_out.size(2),
               "GroupedResidualHead::copy_from_shared: the feed-forward layer has another architecture");
   torch::NoGradGuard ng;
-  w_in.copy_(shared.fc1->weight.t().unsqueeze(0).expand_as(w_in));
-  b_in.copy_(shared.fc1->bias.unsqueeze(0).expand_as(b_in));
-  w_out.copy_(shared.fc2->weight.t().unsqueeze(0).expand_as(w_out));
-  b_out.copy_(shared.fc2->bias.unsqueeze(0).expand_as(b_out));
+  copy_linear_to_groups(w_in, b_in, *shared.fc1);
+  copy_linear_to_groups(w_out, b_out, *shared.fc2);
 }
 
 }  // namespace skelformer

@@ -178,23 +178,20 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     log_info(fmt::format("train: resuming {} at iteration {}", last, start));
   } else if (!opt.init_weights.empty()) {
     auto w = load_skelformer_weights(opt.init_weights);
-    auto grown = w.meta.options;
-    grown.per_joint_head = mo.per_joint_head;
-    grown.per_joint_ffn = mo.per_joint_ffn;
-    const bool grow = grown.to_json() == mo.to_json() && w.meta.options.to_json() != mo.to_json() &&
-                      (mo.per_joint_head || !w.meta.options.per_joint_head) &&
-                      (mo.per_joint_ffn || !w.meta.options.per_joint_ffn);
-    SF_THROW_IF(!grow && w.meta.options.to_json() != mo.to_json(),
-                "train --init: {} was trained with other model options ({} vs {})", opt.init_weights,
-                w.meta.options.to_json(), mo.to_json());
     SF_THROW_IF(w.meta.layout != opt.layout, "train --init: {} expects layout '{}', training uses '{}'",
                 opt.init_weights, w.meta.layout, opt.layout);
     SF_THROW_IF(w.meta.body_fingerprint != meta.body_fingerprint,
                 "train --init: {} was trained for body '{}', whose skeleton differs from '{}'", opt.init_weights,
                 w.meta.body_name, body.name);
     torch::manual_seed(opt.seed);
-    // Keeps its mean pose and canonical-frame reference; a shared pose head may grow into per-joint copies.
-    model = grow ? grow_per_joint(w.model, mo) : w.model;
+    // Keeps its mean pose and canonical-frame reference. Other options are only allowed as per-joint layers
+    // added to a shared model (grow_per_joint checks that and says what differs).
+    const bool grow = w.meta.options.to_json() != mo.to_json();
+    try {
+      model = grow ? grow_per_joint(w.model, mo) : w.model;
+    } catch (const Error& e) {
+      SF_THROW("train --init: {}: {}", opt.init_weights, e.what());
+    }
     log_info(fmt::format("train: starting from {} ({}){}", opt.init_weights, w.meta.info,
                          grow ? ", shared layers copied to every joint" : ""));
   } else {
