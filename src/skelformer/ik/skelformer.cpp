@@ -176,14 +176,14 @@ SkelFormerOutput SkelFormerImpl::forward(const at::Tensor& keypoints, const at::
 
 SkelFormer grow_per_joint(SkelFormer& src, const SkelFormerOptions& target) {
   const auto& so = src->options;
-  SF_THROW_IF((so.per_joint_head && !target.per_joint_head) || (so.per_joint_ffn && !target.per_joint_ffn),
-              "grow_per_joint: per-joint layers can be added, not removed");
   auto same = target;
   same.per_joint_head = so.per_joint_head;
   same.per_joint_ffn = so.per_joint_ffn;
   same.preset = so.preset;
   SF_THROW_IF(same.to_json() != so.to_json(), "grow_per_joint: the options differ in more than the per-joint switches "
               "({} vs {})", so.to_json(), target.to_json());
+  SF_THROW_IF((so.per_joint_head && !target.per_joint_head) || (so.per_joint_ffn && !target.per_joint_ffn),
+              "grow_per_joint: per-joint layers can be added, not removed");
   SkelFormer grown(target, src->parents);
   grown->to(src->mean_pose.device());
   torch::NoGradGuard ng;
