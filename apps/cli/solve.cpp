@@ -42,7 +42,8 @@ std::string results_json(const SolveResult& r, double fps, bool with_vertices) {
 int run_solve(const std::vector<std::string>& args) {
   CLI::App app{"Solve SMPL+H pose and shape from 3D keypoints with the skeletal transformer"};
   std::string in, out, weights, body_name = "default", format = "auto", device = "cpu";
-  bool no_mirror = false, vertices = false;
+  bool no_mirror = false, vertices = false, no_root_fit = false, no_shape_fit = false;
+  double shape_prior = SolveOptions{}.shape_prior;
   int64_t batch = 1024;
   double min_conf = 0.0;
   app.add_option("--keypoints", in, "3D keypoints npz (keypoints [F,K,3], confidence [F,K], layout, fps)")->required();
@@ -50,6 +51,10 @@ int run_solve(const std::vector<std::string>& args) {
   app.add_option("--weights", weights, "weights file (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
   app.add_option("--body", body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   app.add_flag("--no-mirror", no_mirror, "turn the mirror test off (about twice as fast, less accurate)");
+  app.add_flag("--no-root-fit", no_root_fit, "keep the network's root rotation (fit the translation only)");
+  app.add_flag("--no-shape-fit", no_shape_fit, "use the network's mean betas (no least-squares sequence shape)");
+  app.add_option("--shape-prior", shape_prior, "weight of the network's betas in the shape fit (m^2)")
+      ->capture_default_str();
   app.add_flag("--vertices", vertices, "also write the posed vertices [F,V,3]");
   app.add_option("--batch", batch, "frames per network call")->capture_default_str();
   app.add_option("--min-confidence", min_conf, "keypoints with confidence <= this are missing")->capture_default_str();
@@ -72,6 +77,9 @@ int run_solve(const std::vector<std::string>& args) {
   so.vertices = vertices;
   so.batch = batch;
   so.min_confidence = min_conf;
+  so.refine_root = !no_root_fit;
+  so.fit_shape = !no_shape_fit;
+  so.shape_prior = shape_prior;
   log_info(fmt::format("solve: {} frames of '{}' with {} (mirror test {})", k.frames, k.layout, wpath,
                        so.mirror_test ? "on" : "off"));
   auto r = solver.solve(kp, conf, k.layout, so);

@@ -19,6 +19,8 @@ void print_eval(const std::string& label, const EvalMetrics& m) {
   std::printf("%-16s frames %lld  clips %lld  MPJPE %.1f mm  MPVPE %.1f mm  rotation error %.2f deg (body joints %.2f)\n",
               label.c_str(), static_cast<long long>(m.frames), static_cast<long long>(m.clips), m.mpjpe_mm,
               m.mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
+  std::printf("%-16s MPVPE breakdown: pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n", "",
+              m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
   std::string joints;
   for (size_t j = 0; j < m.joint_rotation_error_deg.size(); ++j)
     joints += fmt::format("{}{:.1f}", j ? " " : "", m.joint_rotation_error_deg[j]);
@@ -33,6 +35,7 @@ int run_train(const std::vector<std::string>& args) {
   PoseDataOptions pd;
   double occlusion = 0.2, noise = 0.02;
   int64_t eval_frames = 0;
+  bool eval_no_fit = false;
   app.add_option("--data", data, "AMASS npz / BVH files or folders (repeatable)");
   app.add_option("--out", out, "checkpoint folder (last.pt, last.optim.pt, state.json, best.pt)");
   app.add_option("--config", config, "model preset (paper, cpu) or a JSON config file")->capture_default_str();
@@ -66,6 +69,7 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--evaluate", evaluate, "evaluate this weights file on the held-out clips instead of training");
   app.add_option("--eval-occlusion", occlusion, "evaluation occlusion rate")->capture_default_str();
   app.add_option("--eval-noise", noise, "evaluation noise sigma (m)")->capture_default_str();
+  app.add_flag("--eval-no-fit", eval_no_fit, "evaluate without solve's root and shape fits (the network alone)");
   app.add_option("--eval-frames", eval_frames, "max frames per held-out clip (0 = all)")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
   SF_THROW_IF(data.empty(), "train: give --data (AMASS npz / BVH files or folders)");
@@ -89,11 +93,12 @@ int run_train(const std::vector<std::string>& args) {
     eo.occlusion = occlusion;
     eo.noise_m = noise;
     eo.max_frames_per_clip = eval_frames;
+    eo.solve.refine_root = eo.solve.fit_shape = !eval_no_fit;
     std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm\n", evaluate.c_str(),
                 poses.validation.size(), 100 * occlusion, 1000 * noise);
-    eo.mirror_test = true;
+    eo.solve.mirror_test = true;
     print_eval("mirror test", evaluate_solver(solver, poses.validation, eo));
-    eo.mirror_test = false;
+    eo.solve.mirror_test = false;
     print_eval("no mirror test", evaluate_solver(solver, poses.validation, eo));
     return 0;
   }

@@ -20,7 +20,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
                   .squeeze(0).to(torch::kCPU, torch::kFloat);
   torch::manual_seed(opt.seed);
   EvalMetrics m;
-  double sj = 0, sv = 0, sr = 0, sb = 0;
+  double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0;
   at::Tensor per_joint;
   Progress progress("evaluate", static_cast<int64_t>(clips.size()), "clips");
   for (const auto& c : clips) {
@@ -47,8 +47,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
       inputs.push_back(torch::where(vis.unsqueeze(-1), noisy, torch::full({}, NAN)));
       confs.push_back(vis.to(torch::kFloat));
     }
-    SolveOptions so;
-    so.mirror_test = opt.mirror_test;
+    SolveOptions so = opt.solve;
     so.vertices = true;
     auto r = solver.solve(torch::cat(inputs), torch::cat(confs), layout, so);
     auto GJ = torch::cat(gt_j), GV = torch::cat(gt_v);
@@ -57,6 +56,18 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     auto g = geodesic_distance(r.rotations, R);
     sr += g.mean(1).sum().item<double>();
     sb += g.slice(1, 0, 22).mean(1).sum().item<double>();
+    // Error breakdown: one part of the answer at a time, the rest from the ground truth.
+    auto sb_pred = r.betas.unsqueeze(0).expand({F, S});
+    for (int64_t s = 0; s < F; s += 256) {
+      const int64_t e = std::min(F, s + 256);
+      auto dev = [&](const at::Tensor& x) { return x.slice(0, s, e).to(body.device()); };
+      auto gv = GV.slice(0, s, e);
+      auto pose_only = forward(body, dev(r.rotations), dev(betas), dev(T)).vertices.cpu();
+      auto shape_only = forward(body, dev(R), dev(sb_pred), dev(T)).vertices.cpu();
+      sv_pose += (pose_only - gv).norm(2, -1).mean(1).sum().item<double>();
+      sv_shape += (shape_only - gv).norm(2, -1).mean(1).sum().item<double>();
+    }
+    st += (r.trans - T).norm(2, -1).sum().item<double>();
     per_joint = per_joint.defined() ? per_joint + g.sum(0).to(torch::kDouble) : g.sum(0).to(torch::kDouble);
     m.frames += F;
     ++m.clips;
@@ -66,6 +77,9 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   if (m.frames > 0) {
     m.mpjpe_mm = 1000.0 * sj / m.frames;
     m.mpvpe_mm = 1000.0 * sv / m.frames;
+    m.mpvpe_pose_only_mm = 1000.0 * sv_pose / m.frames;
+    m.mpvpe_shape_only_mm = 1000.0 * sv_shape / m.frames;
+    m.trans_error_mm = 1000.0 * st / m.frames;
     m.rotation_error_deg = 180.0 / M_PI * sr / m.frames;
     m.body_rotation_error_deg = 180.0 / M_PI * sb / m.frames;
     auto pj = (per_joint * (180.0 / M_PI / m.frames)).contiguous();

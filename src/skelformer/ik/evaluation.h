@@ -4,7 +4,9 @@
 // each keypoint occluded with probability `occlusion` and Gaussian noise of `noise_m` added; then the full
 // `solve` path (mirror test, sequence betas, translation recovery).
 // Metrics (world frame, no alignment): MPJPE over the 52 joints, MPVPE over every vertex, mean geodesic error of
-// the 52 local rotations (and of the 22 body joints alone).
+// the 52 local rotations (and of the 22 body joints alone). Breakdown of the MPVPE: the predicted rotations with
+// the true shape and translation (pose only), the predicted shape with the true rotations and translation
+// (shape only), and the mean distance of the recovered root translation from the true one.
 #pragma once
 
 #include <cstdint>
@@ -18,13 +20,14 @@ namespace skelformer {
 struct EvalOptions {
   double occlusion = 0.2;
   double noise_m = 0.02;
-  bool mirror_test = true;
+  SolveOptions solve;               // mirror test, root and shape fits (vertices are always on)
   int64_t max_frames_per_clip = 0;  // > 0: evenly subsample longer clips
   uint64_t seed = 1;
 };
 
 struct EvalMetrics {
   double mpjpe_mm = 0, mpvpe_mm = 0, rotation_error_deg = 0, body_rotation_error_deg = 0;
+  double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint
   int64_t frames = 0, clips = 0;
 };

@@ -175,6 +175,39 @@ TEST(Solve, RecoversAPlantedPoseAndTranslation) {
   EXPECT_THROW(solver.solve(kp17, torch::ones({F, 17}), "wholebody65", so), Error);
 }
 
+TEST(Solve, FitsTheSequenceShapeAndRootToTheKeypoints) {
+  torch::manual_seed(5);
+  auto pose = random_body_poses(1, rest()).squeeze(0);
+  auto model = planted_model(pose);  // answers `pose` and the zero shape for any input
+  IkSolver solver({model, meta_for(model)}, body(), "planted");
+  const int64_t F = 5;
+  auto betas = torch::randn({16});
+  auto trans = torch::randn({F, 3});
+  auto R = pose.expand({F, 52, 3, 3}).contiguous();
+  auto turned = R.clone();  // the keypoints' body is turned 8 degrees at the root
+  turned.select(1, 0).copy_(torch::matmul(axis_angle_to_matrix(torch::tensor({0.0f, 0.14f, 0.0f})), R.select(1, 0)));
+  auto kp = keypoints_of(turned, betas.expand({F, 16}), trans);
+  SolveOptions so;
+  so.mirror_test = false;
+  so.vertices = true;
+  auto r = solver.solve(kp, torch::ones({F, 65}), "wholebody65", so);
+  so.fit_shape = so.refine_root = false;
+  auto plain = solver.solve(kp, torch::ones({F, 65}), "wholebody65", so);
+  // Without the fits: the network's shape (zero) and root.
+  EXPECT_EQ(plain.betas.abs().max().item<double>(), 0.0);
+  EXPECT_TRUE(torch::allclose(plain.rotations, R, 1e-5, 1e-5));
+  // With them: the root turned onto the keypoints, and the part of the shape that keypoints show. Some shape
+  // components barely move the keypoints; the prior keeps those near the network's answer.
+  auto gt = forward(body(), turned, betas.expand({F, 16}), trans).vertices;
+  const double mpvpe = (r.vertices - gt).norm(2, -1).mean().item<double>();
+  const double mpvpe_plain = (plain.vertices - gt).norm(2, -1).mean().item<double>();
+  EXPECT_LT(mpvpe, 0.5 * mpvpe_plain) << mpvpe << " vs " << mpvpe_plain;
+  EXPECT_LT(geodesic_distance(r.rotations.select(1, 0), turned.select(1, 0)).max().item<double>(), 0.01);  // 0.6 deg
+  EXPECT_LT((r.trans - trans).norm(2, -1).max().item<double>(), 0.01);
+  EXPECT_TRUE(torch::allclose(r.poses.slice(1, 0, 3), matrix_to_axis_angle(r.rotations.select(1, 0)), 1e-4, 1e-4));
+  EXPECT_TRUE(torch::allclose(r.rotations.slice(1, 1), R.slice(1, 1)));  // only the root moves
+}
+
 TEST(Solve, MirrorTestKeepsASymmetricPlantedPose) {
   torch::manual_seed(3);
   auto pose = random_body_poses(1, rest()).squeeze(0);

@@ -8,6 +8,7 @@
 #include "skelformer/core/tensor_npy.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/sequence_fit.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
@@ -17,6 +18,7 @@ void SolveOptions::validate() const {
   SF_THROW_IF(!(min_confidence >= 0 && min_confidence < 1), "solve: min_confidence must be in [0, 1), got {}",
               min_confidence);
   SF_THROW_IF(trans_iterations < 0, "solve: trans_iterations must be >= 0");
+  SF_THROW_IF(fit_shape && !(shape_prior > 0), "solve: shape_prior must be > 0, got {}", shape_prior);
 }
 
 IkSolver::IkSolver(LoadedWeights w, const BodyModel& body, const std::string& wpath, at::Device device)
@@ -104,28 +106,26 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   r.betas_per_frame = torch::cat(betas);
   auto fw = r.visible_count.to(torch::kFloat).unsqueeze(1);
   r.betas = (r.betas_per_frame * fw).sum(0) / fw.sum().clamp_min(1.0);
+  // Each frame's root motion, the sequence's shape on those roots, then the root motion again for that shape
+  // (sequence_fit.h). The shape fit needs the roots first: a turned root would otherwise be absorbed by the shape.
+  RootFitOptions rf;
+  rf.rotate = opt.refine_root;
+  rf.reweightings = opt.trans_iterations;
+  rf.batch = opt.batch;
+  auto root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
+  if (opt.fit_shape) {
+    r.rotations.select(1, 0).copy_(root.root);
+    ShapeFitOptions sf;
+    sf.prior = opt.shape_prior;
+    sf.reweightings = opt.trans_iterations;
+    r.betas = fit_sequence_betas(subset_, r.rotations, kp, weight, r.betas, sf);
+    root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
+  }
+  r.rotations.select(1, 0).copy_(root.root);
+  r.trans = root.trans;
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
 
-  // Translation: keypoints of the pose with the aggregated betas, moved onto the input.
   torch::NoGradGuard ng;
-  std::vector<at::Tensor> trans;
-  for (int64_t s = 0; s < F; s += opt.batch) {
-    const int64_t e = std::min(F, s + opt.batch);
-    auto R = r.rotations.slice(0, s, e).to(device_);
-    auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
-    auto pred = subset_.forward(R, b).keypoints.cpu();  // [n, K, 3]
-    auto target = kp.slice(0, s, e), w = weight.slice(0, s, e).unsqueeze(-1);
-    auto diff = target - pred;
-    auto t = (diff * w).sum(1) / w.sum(1).clamp_min(1e-9);
-    for (int it = 0; it < opt.trans_iterations; ++it) {
-      auto res = (diff - t.unsqueeze(1)).norm(2, -1, true);  // [n, K, 1]
-      auto rw = w * torch::clamp_max(0.05 / res.clamp_min(1e-9), 1.0);
-      t = (diff * rw).sum(1) / rw.sum(1).clamp_min(1e-9);
-    }
-    trans.push_back(t);
-  }
-  r.trans = torch::cat(trans);
-
   ForwardOptions fo;
   std::vector<at::Tensor> joints, verts;
   for (int64_t s = 0; s < F; s += opt.batch) {

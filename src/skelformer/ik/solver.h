@@ -5,10 +5,11 @@
 //   2. The network runs in batches; with the mirror test (paper Sec. 4.3, on by default) it also runs on the
 //      mirrored input (x -> -x, left/right keypoints swapped), mirrors that answer back and averages the two:
 //      rotations by SO(3) projection of their sum (the chordal mean), betas arithmetically.
-//   3. Betas are aggregated over the sequence (mean of the per-frame betas, weighted by visible keypoints).
-//   4. Root translation: with the aggregated betas, the posed keypoints (trans = 0) are moved onto the input by the
-//      confidence-weighted mean offset over visible keypoints, refined by `trans_iterations` reweightings that
-//      down-weight keypoints farther than 5 cm from the fit (outliers).
+//   3. Betas: the mean of the per-frame betas (weighted by visible keypoints), then (fit_shape) the sequence's
+//      least-squares shape with a prior around that mean (fit_sequence_betas, sequence_fit.h).
+//   4. Root: per frame, the rotation about the root joint (refine_root) and the translation that move the posed
+//      keypoints onto the input, weighted by confidence, with `trans_iterations` reweightings that down-weight
+//      keypoints farther than 5 cm from the fit (outliers) (fit_root, sequence_fit.h).
 //   5. Joints (and vertices on request) come from the body's forward() with poses, aggregated betas and trans.
 #pragma once
 
@@ -27,7 +28,10 @@ struct SolveOptions {
   int64_t batch = 1024;         // frames per network call
   bool vertices = false;        // also return posed vertices
   double min_confidence = 0.0;  // visible when confidence > this
-  int trans_iterations = 2;     // robust reweighting passes of the translation fit
+  int trans_iterations = 2;     // robust reweighting passes of the shape and root fits
+  bool refine_root = true;      // fit the root rotation to the keypoints (else translation only)
+  bool fit_shape = true;        // least-squares sequence shape (else the network's mean betas)
+  double shape_prior = 3e-3;    // weight of |b - b_network|^2 in the shape fit (m^2 per unit confidence)
   void validate() const;
 };
 

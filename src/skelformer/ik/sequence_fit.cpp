@@ -1,0 +1,122 @@
+#include "skelformer/ik/sequence_fit.h"
+
+#include <torch/torch.h>
+
+#include "skelformer/core/check.h"
+#include "skelformer/core/tensor_npy.h"
+#include "skelformer/geometry/procrustes.h"
+
+namespace skelformer {
+namespace {
+
+void check_inputs(const at::Tensor& R, const at::Tensor& kp, const at::Tensor& w, const char* fn) {
+  check_shape(R, {"F", "J", 3, 3}, "rotations", fn);
+  check_shape(kp, {Dim("F", R.size(0)), "K", 3}, "keypoints", fn);
+  check_shape(w, {Dim("F", R.size(0)), Dim("K", kp.size(1))}, "weight", fn);
+}
+
+// Down-weights residuals [.., K] beyond `inlier_m`: w * min(1, inlier_m / r).
+at::Tensor robust_weights(const at::Tensor& w, const at::Tensor& residual, double inlier_m) {
+  return w * torch::clamp_max(inlier_m / residual.clamp_min(1e-9), 1.0);
+}
+
+}  // namespace
+
+void ShapeFitOptions::validate() const {
+  SF_THROW_IF(!(prior > 0), "shape fit: prior must be > 0, got {}", prior);
+  SF_THROW_IF(max_frames < 1, "shape fit: max_frames must be >= 1, got {}", max_frames);
+  SF_THROW_IF(reweightings < 0 || !(inlier_m > 0), "shape fit: reweightings >= 0 and inlier_m > 0 expected");
+}
+
+at::Tensor fit_sequence_betas(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& keypoints,
+                              const at::Tensor& weight, const at::Tensor& betas_init, const ShapeFitOptions& opt) {
+  opt.validate();
+  check_inputs(rotations, keypoints, weight, "fit_sequence_betas");
+  check_shape(betas_init, {"S"}, "betas_init", "fit_sequence_betas");
+  torch::NoGradGuard ng;
+  const auto f32 = torch::TensorOptions().dtype(torch::kFloat);
+  const int64_t F = rotations.size(0), S = betas_init.size(0), K = keypoints.size(1);
+  const auto b0 = betas_init.to(torch::kCPU, torch::kFloat);
+  if (F == 0) return b0.clone();
+  const auto device = subset.rest_joint_template().device();
+  const int64_t n = std::min(F, opt.max_frames);
+  auto sel = torch::linspace(0, static_cast<double>(F - 1), n, torch::kDouble).round().to(torch::kLong);
+  // Keypoints for b = 0 and for each unit b = e_i, in one batch: [n, S + 1, K, 3].
+  auto basis = torch::cat({torch::zeros({1, S}, f32), torch::eye(S, f32)}).repeat({n, 1});
+  auto R = rotations.index_select(0, sel).to(device, torch::kFloat).repeat_interleave(S + 1, 0);
+  auto out = subset.forward(R, basis.to(device)).keypoints.cpu().reshape({n, S + 1, K, 3});
+  auto k0 = out.select(1, 0);
+  auto A = (out.slice(1, 1) - k0.unsqueeze(1)).permute({0, 2, 3, 1}).contiguous();  // [n, K, 3, S]
+  auto y = keypoints.index_select(0, sel).to(torch::kCPU, torch::kFloat) - k0;       // [n, K, 3]
+  auto w0 = weight.index_select(0, sel).to(torch::kCPU, torch::kFloat);              // [n, K]
+  if (!(w0.sum().item<double>() > 0)) return b0.clone();
+  auto w = w0;
+  auto b = b0;
+  const auto eye = torch::eye(S, torch::TensorOptions().dtype(torch::kDouble));
+  for (int pass = 0; pass <= opt.reweightings; ++pass) {
+    // The per-frame translation is eliminated by centring A and y on their weighted means.
+    auto ws = w.sum(1).clamp_min(1e-12).view({n, 1, 1, 1});
+    auto w4 = w.view({n, K, 1, 1});
+    auto Ac = A - (A * w4).sum(1, true) / ws;
+    auto yc = y - (y * w.unsqueeze(-1)).sum(1, true) / ws.view({n, 1, 1});
+    auto Af = Ac.reshape({-1, S}).to(torch::kDouble);
+    auto Aw = (Ac * w4).reshape({-1, S}).to(torch::kDouble);
+    auto M = torch::matmul(Aw.t(), Af) + opt.prior * eye;
+    auto v = torch::matmul(Aw.t(), yc.reshape({-1, 1}).to(torch::kDouble)) + opt.prior * b0.to(torch::kDouble).unsqueeze(1);
+    b = torch::linalg::solve(M, v, true).squeeze(1).to(torch::kFloat);
+    if (pass < opt.reweightings)
+      w = robust_weights(w0, (torch::matmul(Ac, b) - yc).norm(2, -1), opt.inlier_m);
+  }
+  return b;
+}
+
+RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& betas,
+                 const at::Tensor& keypoints, const at::Tensor& weight, const RootFitOptions& opt) {
+  check_inputs(rotations, keypoints, weight, "fit_root");
+  check_shape(betas, {"S"}, "betas", "fit_root");
+  SF_THROW_IF(opt.batch < 1 || opt.reweightings < 0 || !(opt.inlier_m > 0),
+              "fit_root: batch >= 1, reweightings >= 0 and inlier_m > 0 expected");
+  torch::NoGradGuard ng;
+  const auto device = subset.rest_joint_template().device();
+  const int64_t F = rotations.size(0);
+  std::vector<at::Tensor> roots, trans;
+  for (int64_t s = 0; s < F; s += opt.batch) {
+    const int64_t e = std::min(F, s + opt.batch), n = e - s;
+    auto R = rotations.slice(0, s, e).to(torch::kCPU, torch::kFloat);
+    auto b = betas.to(device, torch::kFloat).unsqueeze(0).expand({n, betas.size(0)});
+    auto sub = subset.forward(R.to(device), b);
+    auto pred = sub.keypoints.cpu();  // [n, K, 3]
+    auto y = keypoints.slice(0, s, e).to(torch::kCPU, torch::kFloat);
+    auto w0 = weight.slice(0, s, e).to(torch::kCPU, torch::kFloat);
+    auto root = R.select(1, 0);
+    if (opt.rotate) {
+      auto ok = (w0 > 0).sum(1) >= opt.min_keypoints;  // [n]
+      auto w_ok = torch::where(ok.unsqueeze(1), w0, torch::ones_like(w0));
+      auto rw = w_ok;
+      Similarity q;
+      for (int pass = 0; pass <= opt.reweightings; ++pass) {
+        q = rigid_procrustes(pred, y, rw);
+        if (pass < opt.reweightings)
+          rw = torch::where(ok.unsqueeze(1), robust_weights(w0, (apply_similarity(q, pred) - y).norm(2, -1), opt.inlier_m),
+                            w_ok);
+      }
+      auto Q = torch::where(ok.view({n, 1, 1}), q.rotation, torch::eye(3).expand({n, 3, 3}));
+      auto j0 = sub.joints.select(1, 0).cpu().unsqueeze(1);  // [n, 1, 3] the root joint (fixed by Q)
+      pred = torch::matmul(pred - j0, Q.transpose(1, 2)) + j0;
+      root = torch::matmul(Q, root);
+    }
+    auto diff = y - pred;
+    auto wt = w0.unsqueeze(-1);
+    auto t = (diff * wt).sum(1) / wt.sum(1).clamp_min(1e-9);
+    for (int pass = 0; pass < opt.reweightings; ++pass) {
+      auto rw = robust_weights(w0, (diff - t.unsqueeze(1)).norm(2, -1), opt.inlier_m).unsqueeze(-1);
+      t = (diff * rw).sum(1) / rw.sum(1).clamp_min(1e-9);
+    }
+    roots.push_back(root);
+    trans.push_back(t);
+  }
+  if (F == 0) return {torch::zeros({0, 3, 3}), torch::zeros({0, 3})};
+  return {torch::cat(roots), torch::cat(trans)};
+}
+
+}  // namespace skelformer

@@ -1,0 +1,52 @@
+// Closed-form fits after the network (`skelformer solve`, steps 3 and 4): the sequence's shape and each frame's
+// root motion, so that the posed keypoints sit on the input. Neither runs the network again nor iterates a
+// nonlinear optimiser: the shape fit is one S x S linear solve per reweighting, the root fit one weighted
+// Procrustes (Kabsch) per frame.
+//
+// Why they are exact: with the rotations fixed, the posed keypoints are affine in the betas (the rest joints
+// J(b) and vertices v(b) are linear in b, and forward kinematics and skinning are linear in them), so least
+// squares over b is linear. A rotation of the root about the root joint moves every posed point rigidly.
+#pragma once
+
+#include <ATen/Tensor.h>
+
+#include <cstdint>
+
+#include "skelformer/ik/body_subset.h"
+
+namespace skelformer {
+
+struct ShapeFitOptions {
+  double prior = 3e-3;       // weight of |b - b_init|^2 (m^2 per unit confidence); > 0
+  int64_t max_frames = 256;  // frames used (evenly spaced over the sequence)
+  int reweightings = 2;      // robust passes: keypoints farther than inlier_m from the fit are down-weighted
+  double inlier_m = 0.05;
+  void validate() const;
+};
+
+/// One shape for a sequence: minimises over b and a free translation t_f per frame
+///   sum_f,k w_fk |kp_k(R_f, b) + t_f - y_fk|^2 + prior |b - b_init|^2
+/// rotations [F, J, 3, 3] local, keypoints [F, K, 3] metres in the subset's layout (any finite value where
+/// w = 0), weight [F, K] >= 0, b_init [S] -> b [S] (CPU float). With no weighted keypoint, b = b_init.
+at::Tensor fit_sequence_betas(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& keypoints,
+                              const at::Tensor& weight, const at::Tensor& betas_init, const ShapeFitOptions& options);
+
+struct RootFitOptions {
+  bool rotate = true;        // false: translation only
+  int reweightings = 2;      // robust passes (as in ShapeFitOptions)
+  double inlier_m = 0.05;
+  int64_t min_keypoints = 6;  // frames with fewer weighted keypoints keep their root rotation
+  int64_t batch = 1024;      // frames per body forward
+};
+
+struct RootFit {
+  at::Tensor root;   // [F, 3, 3] the refined root (joint 0) rotation
+  at::Tensor trans;  // [F, 3] metres
+};
+
+/// Per frame, the rotation Q about the root joint and the translation t that move the posed keypoints (betas
+/// [S], trans 0) onto the input in the weighted least-squares sense: root' = Q R_0. Same shapes as above.
+RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& betas,
+                 const at::Tensor& keypoints, const at::Tensor& weight, const RootFitOptions& options);
+
+}  // namespace skelformer
