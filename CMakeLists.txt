@@ -19,6 +19,9 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(skelformer_helpers)
 
 find_package(Torch REQUIRED)
+# LibTorch's at::parallel_for is a header template: code that calls it runs in parallel only when it is itself
+# compiled with OpenMP (LibTorch's parallel backend here). Without it the batch-parallel paths run serially.
+find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)

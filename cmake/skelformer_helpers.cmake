@@ -1,5 +1,5 @@
 # sf_add_library(NAME <module> SOURCES ... [DEPS sf_x ...] [PRIVATE_DEPS ...] [TORCH])
-#   Declares target sf_<module>. TORCH links LibTorch publicly and precompiles torch/torch.h.
+#   Declares target sf_<module>. TORCH links LibTorch and OpenMP publicly and precompiles torch/torch.h.
 # sf_add_test(NAME <name> SOURCES ... DEPS ... [TIMEOUT s] [NOPCH])
 #   Declares a GoogleTest executable <name> registered with ctest (one ctest entry per TEST). Tests see
 #   SKELFORMER_SHARED_DATA (../shared/data), SKELFORMER_SOURCE_DIR and SKELFORMER_BINARY_DIR as string macros.
@@ -13,7 +13,7 @@ function(sf_add_library)
   target_compile_options(${t} PRIVATE -Wall -Wextra -Wno-unused-parameter)
   target_link_libraries(${t} PUBLIC ${A_DEPS} PRIVATE ${A_PRIVATE_DEPS})
   if(A_TORCH)
-    target_link_libraries(${t} PUBLIC ${TORCH_LIBRARIES})
+    target_link_libraries(${t} PUBLIC ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX)
     sf_torch_pch(${t})
   endif()
   add_library(skelformer::${A_NAME} ALIAS ${t})
@@ -27,7 +27,7 @@ function(sf_torch_pch target)
   if(NOT TARGET sf_torch_pch_host)
     file(WRITE ${PROJECT_BINARY_DIR}/sf_torch_pch_host.cpp "// host of the shared torch/torch.h PCH\n")
     add_library(sf_torch_pch_host OBJECT ${PROJECT_BINARY_DIR}/sf_torch_pch_host.cpp)
-    target_link_libraries(sf_torch_pch_host PRIVATE ${TORCH_LIBRARIES})
+    target_link_libraries(sf_torch_pch_host PRIVATE ${TORCH_LIBRARIES} OpenMP::OpenMP_CXX)
     target_precompile_headers(sf_torch_pch_host PRIVATE <torch/torch.h>)
   endif()
   target_precompile_headers(${target} REUSE_FROM sf_torch_pch_host)

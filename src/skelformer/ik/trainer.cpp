@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "skelformer/body/body.h"
+#include "skelformer/core/blas_threads.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
@@ -43,6 +44,61 @@ LossTerms compute_loss(SkelFormer& model, const BodySubset& subset, const Traini
   l.total = w.local_rotation * l.local + w.global_rotation * l.global + w.keypoints * l.keypoints +
             w.vertices * l.vertices + w.betas * l.betas;
   return l;
+}
+
+TrainingBatch slice_batch(const TrainingBatch& b, int64_t s, int64_t e) {
+  auto sl = [&](const at::Tensor& t) { return t.defined() ? t.slice(0, s, e) : t; };
+  return {sl(b.rotations), sl(b.betas), sl(b.global_rotations), sl(b.joints), sl(b.keypoints), sl(b.vertices),
+          sl(b.input), sl(b.visible)};
+}
+
+// The loss of the whole batch and its backward. On the CPU the batch is split into one part per intra-op thread:
+// each thread runs forward and backward of its part with single-threaded BLAS, and autograd accumulates the
+// parts' gradients into the shared parameters (under its lock). A part's loss is weighted by its share of the
+// batch, so the gradient is the whole batch's (every term is a mean over samples). With operator-level
+// threading instead, two threads trained no faster than one on a 2-core machine. Returns detached terms.
+LossTerms loss_and_backward(SkelFormer& model, const BodySubset& subset, const TrainingBatch& b,
+                            const LossWeights& w) {
+  const int64_t B = b.input.size(0);
+  const int64_t threads = std::min<int64_t>(at::get_num_threads(), B / 32);
+  if (!b.input.device().is_cpu() || threads <= 1 || at::in_parallel_region()) {
+    auto l = compute_loss(model, subset, b, w);
+    l.total.backward();
+    return {l.total.detach(), l.local.detach(), l.global.detach(), l.keypoints.detach(), l.vertices.detach(),
+            l.betas.detach()};
+  }
+  const int64_t chunk = (B + threads - 1) / threads;
+  std::vector<LossTerms> parts(threads);
+  std::vector<std::string> errors(threads);
+  BlasThreadsGuard blas(1);
+  at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const int64_t s = i * chunk, e = std::min(B, s + chunk);
+      if (s >= e) continue;
+      try {
+        auto l = compute_loss(model, subset, slice_batch(b, s, e), w);
+        const double share = static_cast<double>(e - s) / B;
+        (l.total * share).backward();
+        parts[i] = {l.total.detach() * share, l.local.detach() * share, l.global.detach() * share,
+                    l.keypoints.detach() * share, l.vertices.detach() * share, l.betas.detach() * share};
+      } catch (const std::exception& ex) {  // exceptions must not leave an OpenMP region
+        errors[i] = ex.what();
+      }
+    }
+  });
+  for (const auto& e : errors) SF_THROW_IF(!e.empty(), "train: {}", e);
+  LossTerms sum;
+  for (auto& p : parts) {
+    if (!p.total.defined()) continue;
+    if (!sum.total.defined()) {
+      sum = p;
+      continue;
+    }
+    sum.total = sum.total + p.total, sum.local = sum.local + p.local, sum.global = sum.global + p.global;
+    sum.keypoints = sum.keypoints + p.keypoints, sum.vertices = sum.vertices + p.vertices;
+    sum.betas = sum.betas + p.betas;
+  }
+  return sum;
 }
 
 ValidationMetrics validate(SkelFormer& model, const BodySubset& subset, const TrainingBatch& v, int64_t chunk) {
@@ -245,9 +301,8 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
     auto batch = make_training_batch(data.train, data.train_has_hands, opt.batch, subset, rest, mo.num_betas,
                                      opt.augment, device);
-    auto l = compute_loss(model, subset, batch, opt.loss);
     optimizer.zero_grad();
-    l.total.backward();
+    auto l = loss_and_backward(model, subset, batch, opt.loss);
     optimizer.step();
     const double loss = l.total.item<double>();
     SF_THROW_IF(!std::isfinite(loss), "train: the loss became {} at iteration {}", loss, it);
