@@ -36,6 +36,7 @@ int run_train(const std::vector<std::string>& args) {
   double occlusion = 0.2, noise = 0.02;
   int64_t eval_frames = 0;
   bool eval_no_fit = false;
+  double eval_shape_prior = SolveOptions{}.shape_prior;
   app.add_option("--data", data, "AMASS npz / BVH files or folders (repeatable)");
   app.add_option("--out", out, "checkpoint folder (last.pt, last.optim.pt, state.json, best.pt)");
   app.add_option("--config", config, "model preset (paper, cpu) or a JSON config file")->capture_default_str();
@@ -69,6 +70,8 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--evaluate", evaluate, "evaluate this weights file on the held-out clips instead of training");
   app.add_option("--eval-occlusion", occlusion, "evaluation occlusion rate")->capture_default_str();
   app.add_option("--eval-noise", noise, "evaluation noise sigma (m)")->capture_default_str();
+  app.add_option("--eval-shape-prior", eval_shape_prior, "solve's shape prior in the evaluation (m^2)")
+      ->capture_default_str();
   app.add_flag("--eval-no-fit", eval_no_fit, "evaluate without solve's root and shape fits (the network alone)");
   app.add_option("--eval-frames", eval_frames, "max frames per held-out clip (0 = all)")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
@@ -94,6 +97,7 @@ int run_train(const std::vector<std::string>& args) {
     eo.noise_m = noise;
     eo.max_frames_per_clip = eval_frames;
     eo.solve.refine_root = eo.solve.fit_shape = !eval_no_fit;
+    eo.solve.shape_prior = eval_shape_prior;
     std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm\n", evaluate.c_str(),
                 poses.validation.size(), 100 * occlusion, 1000 * noise);
     eo.solve.mirror_test = true;

@@ -83,6 +83,8 @@ double Progress::elapsed_s() const {
 
 void Progress::advance(int64_t n, const std::string& extra) { set(count_ + n, extra); }
 
+void Progress::resume_at(int64_t count) { count_ = base_ = count; }
+
 void Progress::set(int64_t count, const std::string& extra) {
   count_ = count;
   auto now = std::chrono::steady_clock::now();
@@ -101,7 +103,7 @@ void Progress::finish(const std::string& extra) {
 void Progress::draw(bool final_line, const std::string& extra) {
   if (level_ref() > LogLevel::kInfo) return;
   double el = elapsed_s();
-  double rate = el > 0 ? count_ / el : 0.0;
+  double rate = el > 0 ? (count_ - base_) / el : 0.0;
   std::string bar;
   if (total_ > 0) {
     int width = 24;

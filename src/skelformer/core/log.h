@@ -37,6 +37,8 @@ class Progress {
   void advance(int64_t n = 1, const std::string& extra = "");
   /// Sets the count absolutely.
   void set(int64_t count, const std::string& extra = "");
+  /// Starts the count at `count` (work done before, e.g. a resumed run): rate and ETA count only what follows.
+  void resume_at(int64_t count);
   /// Draws the final line (idempotent; also called by the destructor).
   void finish(const std::string& extra = "");
 
@@ -47,7 +49,7 @@ class Progress {
   void draw(bool final_line, const std::string& extra);
 
   std::string stage_, unit_;
-  int64_t total_ = 0, count_ = 0;
+  int64_t total_ = 0, count_ = 0, base_ = 0;
   double min_interval_s_;
   bool tty_ = false, finished_ = false;
   std::chrono::steady_clock::time_point start_, last_draw_;

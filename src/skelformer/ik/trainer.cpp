@@ -290,7 +290,7 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   const int64_t total = opt.iterations;
   std::vector<double> losses;
   Progress progress("train", total, "it", 2.0);
-  progress.set(start);
+  progress.resume_at(start);
   int64_t it = start;
   double window_loss = 0;
   int64_t window_n = 0;
