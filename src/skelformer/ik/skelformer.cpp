@@ -206,10 +206,13 @@ SkelFormerOutput infer(SkelFormer& model, const at::Tensor& kp, const at::Tensor
   torch::NoGradGuard ng;
   const int64_t B = kp.size(0);
   const int64_t threads = std::min<int64_t>(at::get_num_threads(), B / 64);
-  if (!kp.device().is_cpu() || threads <= 1 || at::in_parallel_region()) return model->forward(kp, vis);
+  if (!kp.device().is_cpu()) return model->forward(kp, vis);
+  // Single-threaded BLAS also for batches too small to split: the products are tiny, and OpenBLAS's pool
+  // spinning against the OpenMP threads made batch 1 run at 30-80 instead of ~1,000 frames/s on two threads.
+  BlasThreadsGuard blas(1);
+  if (threads <= 1 || at::in_parallel_region()) return model->forward(kp, vis);
   const int64_t chunk = (B + threads - 1) / threads;
   std::vector<SkelFormerOutput> parts(threads);
-  BlasThreadsGuard blas(1);
   at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
     torch::NoGradGuard thread_ng;  // grad mode is per thread
     for (int64_t i = begin; i < end; ++i) {
