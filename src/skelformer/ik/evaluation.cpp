@@ -57,13 +57,13 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     sr += g.mean(1).sum().item<double>();
     sb += g.slice(1, 0, 22).mean(1).sum().item<double>();
     // Error breakdown: one part of the answer at a time, the rest from the ground truth.
-    auto sb_pred = r.betas.unsqueeze(0).expand({F, S});
+    auto betas_pred = r.betas.unsqueeze(0).expand({F, S});
     for (int64_t s = 0; s < F; s += 256) {
       const int64_t e = std::min(F, s + 256);
       auto dev = [&](const at::Tensor& x) { return x.slice(0, s, e).to(body.device()); };
       auto gv = GV.slice(0, s, e);
       auto pose_only = forward(body, dev(r.rotations), dev(betas), dev(T)).vertices.cpu();
-      auto shape_only = forward(body, dev(R), dev(sb_pred), dev(T)).vertices.cpu();
+      auto shape_only = forward(body, dev(R), dev(betas_pred), dev(T)).vertices.cpu();
       sv_pose += (pose_only - gv).norm(2, -1).mean(1).sum().item<double>();
       sv_shape += (shape_only - gv).norm(2, -1).mean(1).sum().item<double>();
     }

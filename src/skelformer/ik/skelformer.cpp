@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <deque>
 
+#include "skelformer/core/batch_parallel.h"
 #include "skelformer/core/blas_threads.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
@@ -204,22 +205,16 @@ SkelFormer grow_per_joint(SkelFormer& src, const SkelFormerOptions& target) {
 
 SkelFormerOutput infer(SkelFormer& model, const at::Tensor& kp, const at::Tensor& vis) {
   torch::NoGradGuard ng;
-  const int64_t B = kp.size(0);
-  const int64_t threads = std::min<int64_t>(at::get_num_threads(), B / 64);
   if (!kp.device().is_cpu()) return model->forward(kp, vis);
   // Single-threaded BLAS also for batches too small to split: the products are tiny, and OpenBLAS's pool
   // spinning against the OpenMP threads made batch 1 run at 30-80 instead of ~1,000 frames/s on two threads.
   BlasThreadsGuard blas(1);
-  if (threads <= 1 || at::in_parallel_region()) return model->forward(kp, vis);
-  const int64_t chunk = (B + threads - 1) / threads;
-  std::vector<SkelFormerOutput> parts(threads);
-  at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
+  std::vector<SkelFormerOutput> parts(std::max(1, at::get_num_threads()));
+  const int64_t n = for_each_batch_part(kp.size(0), 64, [&](int64_t i, int64_t s, int64_t e) {
     torch::NoGradGuard thread_ng;  // grad mode is per thread
-    for (int64_t i = begin; i < end; ++i) {
-      const int64_t s = i * chunk, e = std::min(B, s + chunk);
-      if (s < e) parts[i] = model->forward(kp.slice(0, s, e), vis.slice(0, s, e));
-    }
+    parts[i] = model->forward(kp.slice(0, s, e), vis.slice(0, s, e));
   });
+  if (n == 0) return model->forward(kp, vis);
   std::vector<at::Tensor> R, b;
   for (auto& p : parts)
     if (p.rotations.defined()) R.push_back(p.rotations), b.push_back(p.betas);

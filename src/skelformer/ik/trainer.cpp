@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "skelformer/body/body.h"
-#include "skelformer/core/blas_threads.h"
+#include "skelformer/core/batch_parallel.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
@@ -52,52 +52,41 @@ TrainingBatch slice_batch(const TrainingBatch& b, int64_t s, int64_t e) {
           sl(b.input), sl(b.visible)};
 }
 
-// The loss of the whole batch and its backward. On the CPU the batch is split into one part per intra-op thread:
-// each thread runs forward and backward of its part with single-threaded BLAS, and autograd accumulates the
+// Detached terms times `scale`, added onto `sum` (which may be empty).
+void accumulate(LossTerms& sum, const LossTerms& l, double scale) {
+  auto add = [&](at::Tensor& acc, const at::Tensor& t) {
+    auto v = t.detach() * scale;
+    acc = acc.defined() ? acc + v : v;
+  };
+  add(sum.total, l.total), add(sum.local, l.local), add(sum.global, l.global);
+  add(sum.keypoints, l.keypoints), add(sum.vertices, l.vertices), add(sum.betas, l.betas);
+}
+
+// The loss of the whole batch and its backward. On the CPU the batch is split like inference
+// (core/batch_parallel.h): each thread runs forward and backward of its part, and autograd accumulates the
 // parts' gradients into the shared parameters (under its lock). A part's loss is weighted by its share of the
-// batch, so the gradient is the whole batch's (every term is a mean over samples). With operator-level
-// threading instead, two threads trained no faster than one on a 2-core machine. Returns detached terms.
+// batch, so the gradient is the whole batch's (every term is a mean over samples). Returns detached terms.
 LossTerms loss_and_backward(SkelFormer& model, const BodySubset& subset, const TrainingBatch& b,
                             const LossWeights& w) {
   const int64_t B = b.input.size(0);
-  const int64_t threads = std::min<int64_t>(at::get_num_threads(), B / 32);
-  if (!b.input.device().is_cpu() || threads <= 1 || at::in_parallel_region()) {
+  std::vector<LossTerms> parts(std::max(1, at::get_num_threads()));
+  const int64_t n = b.input.device().is_cpu()
+                        ? for_each_batch_part(B, 32, [&](int64_t i, int64_t s, int64_t e) {
+                            auto l = compute_loss(model, subset, slice_batch(b, s, e), w);
+                            const double share = static_cast<double>(e - s) / B;
+                            (l.total * share).backward();
+                            accumulate(parts[i], l, share);
+                          })
+                        : 0;
+  LossTerms sum;
+  if (n == 0) {
     auto l = compute_loss(model, subset, b, w);
     l.total.backward();
-    return {l.total.detach(), l.local.detach(), l.global.detach(), l.keypoints.detach(), l.vertices.detach(),
-            l.betas.detach()};
+    accumulate(sum, l, 1.0);
+    return sum;
   }
-  const int64_t chunk = (B + threads - 1) / threads;
-  std::vector<LossTerms> parts(threads);
-  std::vector<std::string> errors(threads);
-  BlasThreadsGuard blas(1);
-  at::parallel_for(0, threads, 1, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const int64_t s = i * chunk, e = std::min(B, s + chunk);
-      if (s >= e) continue;
-      try {
-        auto l = compute_loss(model, subset, slice_batch(b, s, e), w);
-        const double share = static_cast<double>(e - s) / B;
-        (l.total * share).backward();
-        parts[i] = {l.total.detach() * share, l.local.detach() * share, l.global.detach() * share,
-                    l.keypoints.detach() * share, l.vertices.detach() * share, l.betas.detach() * share};
-      } catch (const std::exception& ex) {  // exceptions must not leave an OpenMP region
-        errors[i] = ex.what();
-      }
-    }
-  });
-  for (const auto& e : errors) SF_THROW_IF(!e.empty(), "train: {}", e);
-  LossTerms sum;
-  for (auto& p : parts) {
-    if (!p.total.defined()) continue;
-    if (!sum.total.defined()) {
-      sum = p;
-      continue;
-    }
-    sum.total = sum.total + p.total, sum.local = sum.local + p.local, sum.global = sum.global + p.global;
-    sum.keypoints = sum.keypoints + p.keypoints, sum.vertices = sum.vertices + p.vertices;
-    sum.betas = sum.betas + p.betas;
-  }
+  for (const auto& p : parts)
+    if (p.total.defined()) accumulate(sum, p, 1.0);
   return sum;
 }
 
