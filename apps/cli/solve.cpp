@@ -43,7 +43,9 @@ int run_solve(const std::vector<std::string>& args) {
   CLI::App app{"Solve SMPL+H pose and shape from 3D keypoints with the skeletal transformer"};
   std::string in, out, weights, body_name = "default", format = "auto", device = "cpu";
   bool no_mirror = false, vertices = false, no_root_fit = false, no_shape_fit = false;
-  double shape_prior = SolveOptions{}.shape_prior;
+  double shape_prior = SolveOptions{}.shape_prior, pose_prior = SolveOptions{}.pose_prior;
+  int pose_iterations = SolveOptions{}.pose_iterations;
+  bool refine_hands = false;
   int64_t batch = 1024;
   double min_conf = 0.0;
   app.add_option("--keypoints", in, "3D keypoints npz (keypoints [F,K,3], confidence [F,K], layout, fps)")->required();
@@ -55,6 +57,11 @@ int run_solve(const std::vector<std::string>& args) {
   app.add_flag("--no-shape-fit", no_shape_fit, "use the network's mean betas (no least-squares sequence shape)");
   app.add_option("--shape-prior", shape_prior, "weight of the network's betas in the shape fit (m^2)")
       ->capture_default_str();
+  app.add_option("--pose-iterations", pose_iterations, "Gauss-Newton steps fitting the body pose to the keypoints (0 = "
+                 "the network's pose)")->capture_default_str();
+  app.add_option("--pose-prior", pose_prior, "weight of the network's rotations in that fit (m^2/rad^2; 0 = from the estimated keypoint noise)")
+      ->capture_default_str();
+  app.add_flag("--refine-hands", refine_hands, "refine the finger joints too (noisy finger keypoints: off by default)");
   app.add_flag("--vertices", vertices, "also write the posed vertices [F,V,3]");
   app.add_option("--batch", batch, "frames per network call")->capture_default_str();
   app.add_option("--min-confidence", min_conf, "keypoints with confidence <= this are missing")->capture_default_str();
@@ -80,6 +87,9 @@ int run_solve(const std::vector<std::string>& args) {
   so.refine_root = !no_root_fit;
   so.fit_shape = !no_shape_fit;
   so.shape_prior = shape_prior;
+  so.pose_iterations = pose_iterations;
+  so.pose_prior = pose_prior;
+  so.refine_hands = refine_hands;
   log_info(fmt::format("solve: {} frames of '{}' with {} (mirror test {})", k.frames, k.layout, wpath,
                        so.mirror_test ? "on" : "off"));
   auto r = solver.solve(kp, conf, k.layout, so);

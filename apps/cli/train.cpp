@@ -21,6 +21,9 @@ void print_eval(const std::string& label, const EvalMetrics& m) {
               m.mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
   std::printf("%-16s MPVPE breakdown: pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n", "",
               m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
+  if (m.noise_estimate_mm >= 0)
+    std::printf("%-16s keypoint noise estimated by the pose refinement: %.1f mm per axis (mean over clips)\n", "",
+                m.noise_estimate_mm);
   std::string joints;
   for (size_t j = 0; j < m.joint_rotation_error_deg.size(); ++j)
     joints += fmt::format("{}{:.1f}", j ? " " : "", m.joint_rotation_error_deg[j]);
@@ -35,7 +38,9 @@ int run_train(const std::vector<std::string>& args) {
   PoseDataOptions pd;
   double occlusion = 0.2, noise = 0.02;
   int64_t eval_frames = 0;
-  bool eval_no_fit = false;
+  bool eval_no_fit = false, eval_refine_hands = false, eval_mirror_only = false;
+  int eval_pose_iterations = SolveOptions{}.pose_iterations;
+  double eval_pose_prior = SolveOptions{}.pose_prior;
   double eval_shape_prior = SolveOptions{}.shape_prior;
   app.add_option("--data", data, "AMASS npz / BVH files or folders (repeatable)");
   app.add_option("--out", out, "checkpoint folder (last.pt, last.optim.pt, state.json, best.pt)");
@@ -72,7 +77,13 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--eval-noise", noise, "evaluation noise sigma (m)")->capture_default_str();
   app.add_option("--eval-shape-prior", eval_shape_prior, "solve's shape prior in the evaluation (m^2)")
       ->capture_default_str();
-  app.add_flag("--eval-no-fit", eval_no_fit, "evaluate without solve's root and shape fits (the network alone)");
+  app.add_flag("--eval-no-fit", eval_no_fit, "evaluate the network alone (no root, shape or pose fit)");
+  app.add_option("--eval-pose-iterations", eval_pose_iterations, "solve's pose refinement steps in the evaluation")
+      ->capture_default_str();
+  app.add_option("--eval-pose-prior", eval_pose_prior, "solve's pose prior in the evaluation (m^2/rad^2; 0 = adaptive)")
+      ->capture_default_str();
+  app.add_flag("--eval-refine-hands", eval_refine_hands, "refine the finger joints too in the evaluation");
+  app.add_flag("--eval-mirror-only", eval_mirror_only, "evaluate with the mirror test only");
   app.add_option("--eval-frames", eval_frames, "max frames per held-out clip (0 = all)")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
   SF_THROW_IF(data.empty(), "train: give --data (AMASS npz / BVH files or folders)");
@@ -98,10 +109,14 @@ int run_train(const std::vector<std::string>& args) {
     eo.max_frames_per_clip = eval_frames;
     eo.solve.refine_root = eo.solve.fit_shape = !eval_no_fit;
     eo.solve.shape_prior = eval_shape_prior;
+    eo.solve.pose_iterations = eval_no_fit ? 0 : eval_pose_iterations;
+    eo.solve.pose_prior = eval_pose_prior;
+    eo.solve.refine_hands = eval_refine_hands;
     std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm\n", evaluate.c_str(),
                 poses.validation.size(), 100 * occlusion, 1000 * noise);
     eo.solve.mirror_test = true;
     print_eval("mirror test", evaluate_solver(solver, poses.validation, eo));
+    if (eval_mirror_only) return 0;
     eo.solve.mirror_test = false;
     print_eval("no mirror test", evaluate_solver(solver, poses.validation, eo));
     return 0;

@@ -46,6 +46,20 @@ void BodySubset::to(at::Device d) {
     if (t->defined()) *t = t->to(d);
 }
 
+KeypointSkinning BodySubset::keypoint_skinning(const at::Tensor& betas_in) const {
+  const int64_t S = joint_dirs_.size(2), Vk = kpreg_.size(1);
+  auto betas = betas_in.to(joint_template_.device(), torch::kFloat).flatten();
+  SF_THROW_IF(betas.size(0) > S, "BodySubset: betas must have <= {} values, got {}", S, betas.size(0));
+  if (betas.size(0) < S) betas = torch::cat({betas, torch::zeros({S - betas.size(0)}, betas.options())});
+  KeypointSkinning ks;
+  ks.rest_joints = joint_template_ + torch::matmul(joint_dirs_, betas);                                // [J, 3]
+  auto v = v_template_.slice(0, 0, Vk) + torch::matmul(shapedirs_.slice(0, 0, Vk), betas);             // [Vk, 3]
+  auto rw = kpreg_.unsqueeze(-1) * weights_.slice(0, 0, Vk).unsqueeze(0);                              // [K, Vk, J]
+  ks.parts = torch::einsum("kvj,vc->kjc", {rw, v});
+  ks.amount = rw.sum(1);
+  return ks;
+}
+
 BodySubsetOutput BodySubset::forward(const at::Tensor& rotations, const at::Tensor& betas_in) const {
   const int64_t B = rotations.size(0), J = num_joints(), S = joint_dirs_.size(2);
   SF_THROW_IF(rotations.dim() != 4 || rotations.size(1) != J, "BodySubset: rotations must be [B, {}, 3, 3], got {}",

@@ -22,6 +22,15 @@ struct BodySubsetOutput {
   at::Tensor global_rotations;  // [B, J, 3, 3] world_from_joint rotations
 };
 
+/// How each joint carries each keypoint, for one shape and without pose blend shapes (for Jacobians): the
+/// posed keypoint is sum_j ( G_j parts[k, j] + amount[k, j] (t_j - G_j rest_joints[j]) ), with G_j, t_j joint
+/// j's world rotation and position.
+struct KeypointSkinning {
+  at::Tensor rest_joints;  // [J, 3]
+  at::Tensor parts;        // [K, J, 3] sum_v kpreg[k, v] weight[v, j] v_rest(b)[v]
+  at::Tensor amount;       // [K, J] sum_v kpreg[k, v] weight[v, j]
+};
+
 class BodySubset {
  public:
   /// loss_vertices <= 0 or >= V keeps every vertex for the loss. Throws Error when `layout` has no regressor.
@@ -30,10 +39,14 @@ class BodySubset {
   /// rotations [B, J, 3, 3] local, betas [B, S'] (S' <= S) -> output (float32/64 as the rotations).
   BodySubsetOutput forward(const at::Tensor& rotations, const at::Tensor& betas) const;
 
+  /// betas [S'] (S' <= S) -> the keypoints' skinning for that shape (float32, on the subset's device).
+  KeypointSkinning keypoint_skinning(const at::Tensor& betas) const;
+
   /// Moves every array to `device`.
   void to(at::Device device);
 
   int64_t num_joints() const { return static_cast<int64_t>(parents_.size()); }
+  const std::vector<int64_t>& parents() const { return parents_; }
   int64_t num_loss_vertices() const { return loss_index_.size(0); }
   /// [n] indices of the loss vertices in the full mesh.
   const at::Tensor& loss_vertex_index() const { return loss_vertex_ids_; }

@@ -20,7 +20,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
                   .squeeze(0).to(torch::kCPU, torch::kFloat);
   torch::manual_seed(opt.seed);
   EvalMetrics m;
-  double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0;
+  double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0, sn = 0;
+  int64_t noise_clips = 0;
   at::Tensor per_joint;
   Progress progress("evaluate", static_cast<int64_t>(clips.size()), "clips");
   for (const auto& c : clips) {
@@ -68,6 +69,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
       sv_shape += (shape_only - gv).norm(2, -1).mean(1).sum().item<double>();
     }
     st += (r.trans - T).norm(2, -1).sum().item<double>();
+    if (r.noise_m >= 0) sn += r.noise_m, ++noise_clips;
     per_joint = per_joint.defined() ? per_joint + g.sum(0).to(torch::kDouble) : g.sum(0).to(torch::kDouble);
     m.frames += F;
     ++m.clips;
@@ -80,6 +82,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     m.mpvpe_pose_only_mm = 1000.0 * sv_pose / m.frames;
     m.mpvpe_shape_only_mm = 1000.0 * sv_shape / m.frames;
     m.trans_error_mm = 1000.0 * st / m.frames;
+    if (noise_clips > 0) m.noise_estimate_mm = 1000.0 * sn / noise_clips;
     m.rotation_error_deg = 180.0 / M_PI * sr / m.frames;
     m.body_rotation_error_deg = 180.0 / M_PI * sb / m.frames;
     auto pj = (per_joint * (180.0 / M_PI / m.frames)).contiguous();

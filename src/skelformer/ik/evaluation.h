@@ -28,6 +28,7 @@ struct EvalOptions {
 struct EvalMetrics {
   double mpjpe_mm = 0, mpvpe_mm = 0, rotation_error_deg = 0, body_rotation_error_deg = 0;
   double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
+  double noise_estimate_mm = -1;  // mean over clips of solve's keypoint noise estimate (-1: not estimated)
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint
   int64_t frames = 0, clips = 0;
 };

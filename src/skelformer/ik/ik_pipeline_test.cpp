@@ -190,6 +190,7 @@ TEST(Solve, FitsTheSequenceShapeAndRootToTheKeypoints) {
   SolveOptions so;
   so.mirror_test = false;
   so.vertices = true;
+  so.pose_iterations = 0;  // the root and shape fits alone (the pose refinement has its own test below)
   auto r = solver.solve(kp, torch::ones({F, 65}), "wholebody65", so);
   so.fit_shape = so.refine_root = false;
   auto plain = solver.solve(kp, torch::ones({F, 65}), "wholebody65", so);
@@ -206,6 +207,33 @@ TEST(Solve, FitsTheSequenceShapeAndRootToTheKeypoints) {
   EXPECT_LT((r.trans - trans).norm(2, -1).max().item<double>(), 0.01);
   EXPECT_TRUE(torch::allclose(r.poses.slice(1, 0, 3), matrix_to_axis_angle(r.rotations.select(1, 0)), 1e-4, 1e-4));
   EXPECT_TRUE(torch::allclose(r.rotations.slice(1, 1), R.slice(1, 1)));  // only the root moves
+}
+
+TEST(Solve, RefinesThePoseOntoTheKeypoints) {
+  torch::manual_seed(6);
+  auto pose = random_body_poses(1, rest()).squeeze(0);
+  auto model = planted_model(pose);  // answers `pose` for any input
+  IkSolver solver({model, meta_for(model)}, body(), "planted");
+  const int64_t F = 4;
+  // The keypoints' body: the planted pose with its arms and legs bent ~10 degrees further at every joint.
+  auto truth = pose.expand({F, 52, 3, 3}).contiguous();
+  for (int64_t j : {1, 2, 4, 5, 16, 17, 18, 19})
+    truth.select(1, j).copy_(torch::matmul(axis_angle_to_matrix(torch::randn({F, 3}) * 0.1), truth.select(1, j)));
+  auto trans = torch::randn({F, 3});
+  auto kp = keypoints_of(truth, torch::zeros({F, 16}), trans);
+  auto noisy = kp + 0.005 * torch::randn_like(kp);
+  SolveOptions so;
+  so.mirror_test = false;
+  auto refined = solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so);
+  so.pose_iterations = 0;
+  auto plain = solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so);
+  auto gt = forward(body(), truth, torch::zeros({F, 16}), trans).joints;
+  const double e_refined = (refined.joints - gt).norm(2, -1).mean().item<double>();
+  const double e_plain = (plain.joints - gt).norm(2, -1).mean().item<double>();
+  EXPECT_LT(e_refined, 0.4 * e_plain) << e_refined << " vs " << e_plain;
+  EXPECT_GT(refined.noise_m, 0.002);  // the adaptive prior's estimate of the 5 mm noise
+  EXPECT_LT(refined.noise_m, 0.006);
+  EXPECT_TRUE(torch::equal(refined.rotations.slice(1, 22), plain.rotations.slice(1, 22)));  // fingers as answered
 }
 
 TEST(Solve, MirrorTestKeepsASymmetricPlantedPose) {
@@ -307,13 +335,24 @@ TEST(ShippedWeights, SolveTheDemoPosesFromAnyHeading) {
   auto trans = torch::randn({F, 3});
   auto kp = keypoints_of(R, torch::zeros({F, 16}), trans);
   auto r = solver.solve(kp, torch::ones({F, 65}), "wholebody65");
+  SolveOptions network_only;
+  network_only.pose_iterations = 0;
+  auto r0 = solver.solve(kp, torch::ones({F, 65}), "wholebody65", network_only);
   auto gt = forward(body(), R, torch::zeros({F, 16}), trans);
   const double mpjpe_mm = 1000 * (r.joints - gt.joints).norm(2, -1).mean().item<double>();
+  const double mpjpe0_mm = 1000 * (r0.joints - gt.joints).norm(2, -1).mean().item<double>();
   RecordProperty("mpjpe_mm", std::to_string(mpjpe_mm));
-  EXPECT_LT(mpjpe_mm, 30.0) << "MPJPE " << mpjpe_mm << " mm";
+  EXPECT_LT(mpjpe0_mm, 30.0) << "MPJPE without the pose refinement " << mpjpe0_mm << " mm";
+  EXPECT_LT(mpjpe_mm, 0.7 * mpjpe0_mm) << "MPJPE " << mpjpe_mm << " mm";
+  // The network's local rotations do not depend on the heading (canonical frame); the refinement is
+  // equivariant too, up to float32 rounding in its iterations.
   for (int64_t v = 1; v < 3; ++v) {
-    auto a = r.rotations.slice(0, 0, P).slice(1, 1), b = r.rotations.slice(0, v * P, (v + 1) * P).slice(1, 1);
-    EXPECT_LT(geodesic_distance(a, b).max().item<double>(), 2e-3) << "heading " << v;
+    auto same = [&](const SolveResult& x, double tol) {
+      auto a = x.rotations.slice(0, 0, P).slice(1, 1), b = x.rotations.slice(0, v * P, (v + 1) * P).slice(1, 1);
+      EXPECT_LT(geodesic_distance(a, b).max().item<double>(), tol) << "heading " << v;
+    };
+    same(r0, 2e-3);
+    same(r, 1e-2);
   }
 }
 

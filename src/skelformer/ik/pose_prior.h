@@ -14,6 +14,7 @@
 namespace skelformer {
 
 constexpr int64_t kSmplhJoints = 52;
+constexpr int64_t kSmplhBodyJoints = 22;  // root to wrists; 22..51 are the fingers
 
 /// [52]: index of the mirrored SMPL+H joint (L hip <-> R hip, ..., left hand 22..36 <-> right hand 37..51).
 const std::vector<int64_t>& smplh_flip_permutation();

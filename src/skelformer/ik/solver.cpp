@@ -8,6 +8,7 @@
 #include "skelformer/core/tensor_npy.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/pose_refine.h"
 #include "skelformer/ik/sequence_fit.h"
 #include "skelformer/keypoints/layout.h"
 
@@ -19,6 +20,8 @@ void SolveOptions::validate() const {
               min_confidence);
   SF_THROW_IF(trans_iterations < 0, "solve: trans_iterations must be >= 0");
   SF_THROW_IF(fit_shape && !(shape_prior > 0), "solve: shape_prior must be > 0, got {}", shape_prior);
+  SF_THROW_IF(pose_iterations < 0, "solve: pose_iterations must be >= 0, got {}", pose_iterations);
+  SF_THROW_IF(!(pose_prior >= 0), "solve: pose_prior must be >= 0 (0 = adaptive), got {}", pose_prior);
 }
 
 IkSolver::IkSolver(LoadedWeights w, const BodyModel& body, const std::string& wpath, at::Device device)
@@ -123,6 +126,20 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   }
   r.rotations.select(1, 0).copy_(root.root);
   r.trans = root.trans;
+  if (opt.pose_iterations > 0) {
+    PoseRefineOptions pr;
+    pr.iterations = opt.pose_iterations;
+    pr.adaptive_prior = opt.pose_prior == 0;
+    if (!pr.adaptive_prior) pr.prior = opt.pose_prior;
+    pr.joints = opt.refine_hands ? body_.num_joints() : kSmplhBodyJoints;
+    auto refined = refine_pose(subset_, r.rotations, r.betas, kp, weight, pr);
+    r.rotations = refined.rotations;
+    r.trans = refined.trans;
+    r.noise_m = refined.noise_m;
+    if (pr.adaptive_prior)
+      log_debug(fmt::format("solve: keypoint noise {:.1f} mm per axis, pose prior {:.4f}", 1000 * r.noise_m,
+                            refined.prior));
+  }
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
 
   torch::NoGradGuard ng;
