@@ -1,10 +1,15 @@
 // Skeletal transformer throughput: network forward (eval, no grad) at batch 1 and 1024 for the cpu and paper
-// presets, with and without the mirror test. Frames/s is reported as items_per_second.
+// presets, with and without the mirror test; solve's pose refinement (pose_refine.h) on noisy keypoints of random
+// poses. Frames/s is reported as items_per_second.
 // Set OMP_NUM_THREADS=1 on a shared machine: OpenBLAS threads that spin under contention slow everything down.
 #include <benchmark/benchmark.h>
 #include <torch/torch.h>
 
+#include "skelformer/body/body.h"
+#include "skelformer/body/default_body.h"
 #include "skelformer/ik/ik_benchmark.h"
+#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/pose_refine.h"
 #include "skelformer/ik/skelformer.h"
 #include "skelformer/ik/skelformer_options.h"
 
@@ -25,6 +30,26 @@ void BM_SkelFormerForward(benchmark::State& state, const char* preset, bool mirr
 BENCHMARK_CAPTURE(BM_SkelFormerForward, cpu, "cpu", false)->Arg(1)->Arg(1024)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SkelFormerForward, cpu_mirror, "cpu", true)->Arg(1)->Arg(1024)->UseManualTime()->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_SkelFormerForward, paper, "paper", false)->Arg(1)->Arg(1024)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// The refinement of F frames (default options: adaptive prior, 2 steps, the 22 body joints) from their true
+// poses, on keypoints with 20 mm noise.
+void BM_RefinePose(benchmark::State& state) {
+  using namespace skelformer;
+  static const BodyModel body = make_default_body();
+  static const BodySubset subset(body, "wholebody65", 1);
+  const int64_t F = state.range(0);
+  torch::manual_seed(1);
+  auto R = random_body_poses(F, rest_joints(body, torch::zeros({1, 16})).squeeze(0));
+  auto betas = torch::randn({16});
+  auto out = forward(body, R, betas.expand({F, 16}), torch::zeros({F, 3}));
+  auto kp = regress_keypoints(body, "wholebody65", out.vertices);
+  kp = kp + 0.02 * torch::randn_like(kp);
+  auto w = torch::ones({F, kp.size(1)});
+  for (auto _ : state) benchmark::DoNotOptimize(refine_pose(subset, R, betas, kp, w, PoseRefineOptions{}));
+  state.SetItemsProcessed(state.iterations() * F);
+}
+
+BENCHMARK(BM_RefinePose)->Arg(1)->Arg(2048)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -44,28 +44,55 @@ void PoseRefineOptions::validate(int64_t num_joints) const {
 namespace {
 
 // The constant parts of the Jacobian for one shape (see refine_steps).
+// The constant parts of the Jacobian for one shape (see refine_steps), kept sparse: a keypoint is carried by a
+// few joints (its regressor's vertices' skinning weights), and each of those joints by its few ancestors.
 struct RefineSetup {
-  KeypointSkinning ks;
-  at::Tensor M;             // [J, Jr] 1 where joint i is refined joint j or one of its descendants
+  at::Tensor rest_joints;   // [J, 3]
+  at::Tensor pair_joint;    // [Np] joint i of each (keypoint k, joint i) pair with a non-zero amount
+  at::Tensor pair_parts;    // [Np, 3] KeypointSkinning::parts[k, i]
+  at::Tensor pair_amount;   // [Np] KeypointSkinning::amount[k, i]
+  at::Tensor triple_pair;   // [Nt] pair p, once for each refined joint j at or above its joint i...
+  at::Tensor triple_slot;   // [Nt] ...and the slot k * Jr + j that it adds to
+  at::Tensor amount_below;  // [K, Jr] sum of amount[k, i] over the joints i at or below j
   at::Tensor parent_index;  // [Jr] index of each refined joint's parent in the global rotations, J for the root
-  at::Tensor amount_below;  // [K, Jr] sum over j's subtree of ks.amount
 };
 
 RefineSetup make_setup(const BodySubset& subset, const at::Tensor& betas, int64_t Jr) {
   const int64_t J = subset.num_joints();
   const auto device = subset.rest_joint_template().device();
-  RefineSetup su;
-  su.ks = subset.keypoint_skinning(betas);
+  const auto ks = subset.keypoint_skinning(betas);
+  const int64_t K = ks.amount.size(0);
+  const auto amount = ks.amount.cpu().contiguous();
+  const float* am = amount.data_ptr<float>();
   const auto& parents = subset.parents();
-  std::vector<float> desc(J * Jr, 0.0f);
+  std::vector<int64_t> pair_k, pair_i, triple_pair, triple_slot;
+  std::vector<float> below(K * Jr, 0.0f);
+  for (int64_t k = 0; k < K; ++k)
+    for (int64_t i = 0; i < J; ++i) {
+      if (am[k * J + i] == 0.0f) continue;
+      const auto p = static_cast<int64_t>(pair_k.size());
+      pair_k.push_back(k);
+      pair_i.push_back(i);
+      for (int64_t a = i; a >= 0; a = parents[a])
+        if (a < Jr) {
+          triple_pair.push_back(p);
+          triple_slot.push_back(k * Jr + a);
+          below[k * Jr + a] += am[k * J + i];
+        }
+    }
+  auto index = [&](const std::vector<int64_t>& v) { return torch::tensor(v, torch::kLong).to(device); };
+  RefineSetup su;
+  su.rest_joints = ks.rest_joints;
+  auto pk = index(pair_k), pi = index(pair_i);
+  su.pair_joint = pi;
+  su.pair_parts = ks.parts.index({pk, pi});    // [Np, 3]
+  su.pair_amount = ks.amount.index({pk, pi});  // [Np]
+  su.triple_pair = index(triple_pair);
+  su.triple_slot = index(triple_slot);
+  su.amount_below = torch::tensor(below, torch::kFloat).view({K, Jr}).to(device);
   std::vector<int64_t> parent_of(Jr);
-  for (int64_t i = 0; i < J; ++i)
-    for (int64_t a = i; a >= 0; a = parents[a])
-      if (a < Jr) desc[i * Jr + a] = 1.0f;
   for (int64_t j = 0; j < Jr; ++j) parent_of[j] = parents[j] >= 0 ? parents[j] : J;
-  su.M = torch::tensor(desc, torch::kFloat).view({J, Jr}).to(device);
-  su.parent_index = torch::tensor(parent_of, torch::kLong).to(device);
-  su.amount_below = torch::matmul(su.ks.amount, su.M);
+  su.parent_index = index(parent_of);
   return su;
 }
 
@@ -102,27 +129,58 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     auto w = robust_weights(w0, r.norm(2, -1), opt.inlier_m);  // [n, K]
     const auto& G = pose.global_rotations;                      // [n, J, 3, 3]
     const auto& c = pose.joints;                                // [n, J, 3]
-    auto offset = c - torch::matmul(G, su.ks.rest_joints.unsqueeze(-1)).squeeze(-1);  // [n, J, 3]
-    // Each joint's part of each posed keypoint, then summed over the subtree of every refined joint.
-    auto P = torch::einsum("njab,kjb->nkja", {G, su.ks.parts}) + su.ks.amount.unsqueeze(-1) * offset.unsqueeze(1);
-    auto a = torch::einsum("nkic,ij->nkjc", {P, su.M}) -
-             su.amount_below.unsqueeze(-1) * c.slice(1, 0, Jr).unsqueeze(1);  // [n, K, Jr, 3]
-    // d kp_k = w x a_kj = -[a_kj]x w, with w = G_parent(j) phi_j for R_j <- exp(phi_j) R_j.
+    auto offset = c - (G * su.rest_joints.view({1, -1, 1, 3})).sum(-1);  // t_j - G_j rest_j [n, J, 3]
+    // Each (keypoint, joint) pair's part of the posed keypoint, summed into every refined joint at or above
+    // the pair's joint, minus the amount carried times that joint's position: a_kj = sum (x - c_j) [n, K, Jr, 3].
+    auto Gi = G.index_select(1, su.pair_joint);                                                  // [n, Np, 3, 3]
+    auto P = (Gi * su.pair_parts.view({1, -1, 1, 3})).sum(-1) +
+             su.pair_amount.view({1, -1, 1}) * offset.index_select(1, su.pair_joint);           // [n, Np, 3]
+    auto a = torch::zeros({n, K * Jr, 3}, f32).index_add_(1, su.triple_slot, P.index_select(1, su.triple_pair))
+                 .view({n, K, Jr, 3}) -
+             su.amount_below.unsqueeze(-1) * c.slice(1, 0, Jr).unsqueeze(1);
+    // Steps as world-frame rotations w_j about c_j: d kp_k = sum_j w_j x a_kj + dt, i.e. J_kj = -[a_kj]x and
+    // J_kt = I. Then the normal equations need no Jacobian matrix: with C_jl = sum_k w_k a_kj a_kl^T,
+    //   H_jl = tr(C_jl) I - C_jl^T,  H_jt = [sum_k w_k a_kj]x,  H_tt = sum_k w_k I,
+    //   g_j = sum_k w_k a_kj x r_k,  g_t = sum_k w_k r_k.
+    // The local change is phi_j = G_parent(j)^T w_j (R_j <- exp(phi_j) R_j), and |phi_j| = |w_j|, so the prior
+    // on phi is the same isotropic prior on w, around -G_parent(j) dev_j.
     auto Gp = torch::cat({G, eye3.expand({n, 1, 3, 3})}, 1).index_select(1, su.parent_index);  // [n, Jr, 3, 3]
-    auto Jrot = -torch::matmul(skew_matrix(a), Gp.unsqueeze(1));  // [n, K, Jr, 3, 3]
-    auto Jac = torch::cat({Jrot.permute({0, 1, 3, 2, 4}).reshape({n, K, 3, 3 * Jr}), eye3.expand({n, K, 3, 3})}, -1)
-                   .reshape({n, 3 * K, N});
-    auto JtW = (Jac * w.repeat_interleave(3, 1).unsqueeze(-1)).transpose(1, 2);  // [n, N, 3K]
+    auto A = a.reshape({n, K, 3 * Jr});
+    // One product gives C = A^T W A, E = A^T W r and s = A^T w: [n, 3 Jr, 3 Jr + 4].
+    auto Z = torch::matmul(A.transpose(1, 2), torch::cat({A, r, torch::ones({n, K, 1}, f32)}, 2) * w.unsqueeze(-1));
+    auto C = Z.slice(2, 0, 3 * Jr).view({n, Jr, 3, Jr, 3});
+    auto E = Z.slice(2, 3 * Jr, 3 * Jr + 3).reshape({n, Jr, 3, 3});  // E_j[c][d] = sum_k w_k a_kj[c] r_k[d]
+    auto s_a = Z.select(2, 3 * Jr + 3).reshape({n, Jr, 3});         // sum_k w_k a_kj
+    auto trace = C.diagonal(0, 2, 4).sum(-1);                                               // [n, Jr, Jr]
+    auto Hrr = torch::einsum("njl,ab->njalb", {trace, eye3}) - C.permute({0, 1, 4, 3, 2});  // [n, Jr, 3, Jr, 3]
+    auto Hrt = skew_matrix(s_a).reshape({n, 3 * Jr, 3});
+    auto Htt = w.sum(1).view({n, 1, 1}) * eye3;
+    auto H = torch::cat({torch::cat({Hrr.reshape({n, 3 * Jr, 3 * Jr}), Hrt}, 2),
+                         torch::cat({Hrt.transpose(1, 2), Htt}, 2)}, 1)
+                 .to(torch::kDouble) + torch::diag_embed(prior_diag);
     auto dev = deviation(R);
-    auto H = torch::matmul(JtW, Jac).to(torch::kDouble) + torch::diag_embed(prior_diag);
-    auto g = torch::matmul(JtW, r.reshape({n, 3 * K, 1})).to(torch::kDouble).squeeze(-1);
-    g.slice(1, 0, 3 * Jr).add_(dev.to(torch::kDouble), prior);
-    H = H + damping.view({n, 1, 1}) * torch::diag_embed(H.diagonal(0, -2, -1));
+    auto dev_world = (Gp * dev.view({n, Jr, 1, 3})).sum(-1).reshape({n, 3 * Jr});  // G_parent dev (elementwise)
+    // g_j = sum_k w_k a_kj x r_k, from E's antisymmetric part.
+    auto g_rot = torch::stack({E.select(2, 1).select(2, 2) - E.select(2, 2).select(2, 1),
+                               E.select(2, 2).select(2, 0) - E.select(2, 0).select(2, 2),
+                               E.select(2, 0).select(2, 1) - E.select(2, 1).select(2, 0)}, -1).reshape({n, 3 * Jr});
+    auto g_t = (r * w.unsqueeze(-1)).sum(1);
+    auto g = torch::cat({g_rot + prior * dev_world, g_t}, 1).to(torch::kDouble);
+    // Damping by the mean of each 3 x 3 diagonal block (not diag(H) itself), so that it does not depend on the
+    // world's axes: the steps, like the problem, turn with the input.
+    auto block = H.diagonal(0, -2, -1).view({n, Jr + 1, 3}).mean(-1, true).expand({n, Jr + 1, 3}).reshape({n, N});
+    H = H + damping.view({n, 1, 1}) * torch::diag_embed(block);
     H = torch::where(ok.view({n, 1, 1}), H, eyeN);
-    auto x = -torch::linalg::solve(H, g.unsqueeze(-1), true).squeeze(-1).to(torch::kFloat);
+    // H is symmetric positive definite (prior > 0, damping >= 0; identity where the frame is skipped); LU if
+    // rounding says otherwise.
+    auto [L, info] = torch::linalg_cholesky_ex(H);
+    auto x = (info.ne(0).any().item<bool>() ? torch::linalg::solve(H, g.unsqueeze(-1), true)
+                                            : torch::cholesky_solve(g.unsqueeze(-1), L))
+                 .squeeze(-1).neg().to(torch::kFloat);
     x = torch::where(ok.unsqueeze(1), x, torch::zeros({}, x.options()));
+    auto phi = (Gp * x.slice(1, 0, 3 * Jr).reshape({n, Jr, 3, 1})).sum(-2);  // G_parent^T w
     auto Rn = R.clone();
-    Rn.slice(1, 0, Jr).copy_(torch::matmul(axis_angle_to_matrix(x.slice(1, 0, 3 * Jr).view({n, Jr, 3})), R.slice(1, 0, Jr)));
+    Rn.slice(1, 0, Jr).copy_(torch::matmul(axis_angle_to_matrix(phi), R.slice(1, 0, Jr)));
     auto tn = t + x.slice(1, 3 * Jr);
     auto pn = subset.forward(Rn, b);
     auto accept = energy(pn.keypoints + tn.unsqueeze(1) - y, w, deviation(Rn)) <= energy(r, w, dev);  // [n]
@@ -159,8 +217,8 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
     return out;
   }
   const auto su = make_setup(subset, betas_in, opt.joints);
-  SF_THROW_IF(su.ks.parts.size(0) != K, "refine_pose: the subset's layout has {} keypoints, the input {}",
-              su.ks.parts.size(0), K);
+  SF_THROW_IF(su.amount_below.size(0) != K, "refine_pose: the subset's layout has {} keypoints, the input {}",
+              su.amount_below.size(0), K);
   const auto betas = betas_in.to(device, torch::kFloat);
   auto chunk = [&](const at::Tensor& x, const at::Tensor& index) { return x.index_select(0, index).to(device, torch::kFloat); };
   if (opt.adaptive_prior) {

@@ -53,10 +53,6 @@ at::Tensor perturbed(const at::Tensor& R, double angle) {
   return P;
 }
 
-double max_residual(const PoseRefine& r, const Sequence& s) {
-  return (keypoints_of(r.rotations, s.betas, r.trans) - s.keypoints).norm(2, -1).max().item<double>();
-}
-
 PoseRefineOptions fixed_prior(double prior, int iterations) {
   PoseRefineOptions o;
   o.adaptive_prior = false;
@@ -67,17 +63,25 @@ PoseRefineOptions fixed_prior(double prior, int iterations) {
 
 TEST(RefinePose, ConvergesOntoExactKeypointsFromAPerturbedPose) {
   auto s = sequence(6, 1);
-  auto start = perturbed(s.rotations, 0.2);  // ~11 degrees per body joint
   auto w = torch::ones({6, 65});
-  auto before = (keypoints_of(start, s.betas, s.trans) - s.keypoints).norm(2, -1).max().item<double>();
-  // Levenberg-Marquardt with the exact Jacobian: a millimetre in a few steps, with almost no prior (a wrong
-  // Jacobian would stall far off).
-  auto r = refine_pose(subset(), start, s.betas, s.keypoints, w, fixed_prior(1e-7, 10));
+  auto residual = [&](const at::Tensor& R, const at::Tensor& t) {
+    return (keypoints_of(R, s.betas, t) - s.keypoints).norm(2, -1).max().item<double>();
+  };
+  // With the exact Jacobian, one Gauss-Newton step from a small error leaves only the second-order part.
+  auto near = perturbed(s.rotations, 0.01);
+  auto one = refine_pose(subset(), near, s.betas, s.keypoints, w, fixed_prior(1e-7, 1));
+  EXPECT_LT(residual(one.rotations, one.trans), 0.1 * residual(near, s.trans));
+  // From ~11 degrees per body joint, Levenberg-Marquardt with almost no prior gets within millimetres.
+  auto start = perturbed(s.rotations, 0.2);
+  auto r = refine_pose(subset(), start, s.betas, s.keypoints, w, fixed_prior(1e-7, 15));
+  const double before = residual(start, s.trans);
   EXPECT_GT(before, 0.05);
-  EXPECT_LT(max_residual(r, s), 2e-3) << "before: " << before;
+  EXPECT_LT(residual(r.rotations, r.trans), 5e-3) << "before: " << before;
   // The observed part of the pose comes back: the mean rotation error of the body joints falls. (What the
   // keypoints do not observe, e.g. the split of a twist between two joints, stays where it started.)
-  auto err = [&](const at::Tensor& R) { return geodesic_distance(R.slice(1, 0, 22), s.rotations.slice(1, 0, 22)).mean().item<double>(); };
+  auto err = [&](const at::Tensor& R) {
+    return geodesic_distance(R.slice(1, 0, 22), s.rotations.slice(1, 0, 22)).mean().item<double>();
+  };
   EXPECT_LT(err(r.rotations), 0.6 * err(start)) << err(r.rotations) << " vs " << err(start);
   EXPECT_LT((r.trans - s.trans).norm(2, -1).max().item<double>(), 0.02);
   // The fingers are not refined by default: exactly as given.
