@@ -45,11 +45,16 @@ void BM_RefinePose(benchmark::State& state) {
   auto kp = regress_keypoints(body, "wholebody65", out.vertices);
   kp = kp + 0.02 * torch::randn_like(kp);
   auto w = torch::ones({F, kp.size(1)});
-  for (auto _ : state) benchmark::DoNotOptimize(refine_pose(subset, R, betas, kp, w, PoseRefineOptions{}));
+  PoseRefineOptions o;
+  if (state.range(1) == 0) o.adaptive_prior = false;  // one pass with a fixed prior (no noise probe)
+  o.iterations = static_cast<int>(state.range(2));
+  for (auto _ : state) benchmark::DoNotOptimize(refine_pose(subset, R, betas, kp, w, o));
   state.SetItemsProcessed(state.iterations() * F);
 }
 
-BENCHMARK(BM_RefinePose)->Arg(1)->Arg(2048)->Unit(benchmark::kMillisecond);
+// Args: frames, adaptive prior (0/1), iterations.
+BENCHMARK(BM_RefinePose)->Args({1, 1, 2})->Args({1, 0, 2})->Args({1, 0, 0})->Args({2048, 1, 2})->Args({2048, 0, 2})
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

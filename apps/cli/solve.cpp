@@ -93,6 +93,18 @@ int run_solve(const std::vector<std::string>& args) {
   log_info(fmt::format("solve: {} frames of '{}' with {} (mirror test {})", k.frames, k.layout, wpath,
                        so.mirror_test ? "on" : "off"));
   auto r = solver.solve(kp, conf, k.layout, so);
+  {
+    auto err = r.keypoint_error.masked_select(torch::isfinite(r.keypoint_error));
+    if (err.numel() > 0) {
+      auto sorted = std::get<0>(err.sort());
+      auto at = [&](double q) { return 1000 * sorted[static_cast<int64_t>(q * (sorted.numel() - 1))].item<double>(); };
+      const int64_t worst = torch::nan_to_num(r.keypoint_error, -1.0).argmax().item<int64_t>();
+      log_info(fmt::format("solve: keypoints of the answer vs the input, mean per frame: median {:.1f} mm, p95 {:.1f} mm, "
+                           "worst {:.1f} mm (frame {}){}", at(0.5), at(0.95), at(1.0), worst,
+                           r.noise_m >= 0 ? fmt::format("; estimated keypoint noise {:.1f} mm per axis", 1000 * r.noise_m)
+                                          : std::string()));
+    }
+  }
   if (format == "json") {
     write_file_atomic(out, results_json(r, k.fps, vertices));
   } else {

@@ -166,6 +166,8 @@ TEST(Solve, RecoversAPlantedPoseAndTranslation) {
   auto gt = forward(body(), R, torch::zeros({F, 16}), trans);
   EXPECT_TRUE(torch::allclose(r.joints, gt.joints, 1e-4, 1e-4));
   EXPECT_TRUE(torch::allclose(r.vertices, gt.vertices, 1e-4, 1e-4));
+  EXPECT_EQ(r.keypoint_error.sizes(), (std::vector<int64_t>{F}));
+  EXPECT_LT(r.keypoint_error.max().item<double>(), 1e-4);  // the answer's keypoints sit on the exact input
   // Another layout maps by name (coco17 has the body keypoints only).
   auto map = layout_mapping(get_layout("wholebody65"), get_layout("coco17"));
   std::vector<int64_t> idx(map.begin(), map.end());
@@ -231,6 +233,9 @@ TEST(Solve, RefinesThePoseOntoTheKeypoints) {
   const double e_refined = (refined.joints - gt).norm(2, -1).mean().item<double>();
   const double e_plain = (plain.joints - gt).norm(2, -1).mean().item<double>();
   EXPECT_LT(e_refined, 0.4 * e_plain) << e_refined << " vs " << e_plain;
+  // solve reports how far its keypoints are from the input: ~ the noise (5 mm per axis) after the refinement.
+  EXPECT_LT(refined.keypoint_error.mean().item<double>(), 0.5 * plain.keypoint_error.mean().item<double>());
+  EXPECT_LT(refined.keypoint_error.max().item<double>(), 0.012);
   EXPECT_GT(refined.noise_m, 0.002);  // the adaptive prior's estimate of the 5 mm noise
   EXPECT_LT(refined.noise_m, 0.006);
   EXPECT_TRUE(torch::equal(refined.rotations.slice(1, 22), plain.rotations.slice(1, 22)));  // fingers as answered

@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "skelformer/core/batch_parallel.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/tensor_npy.h"
 #include "skelformer/geometry/rotation.h"
@@ -236,14 +237,24 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
       out.prior = sigma * sigma / (opt.rotation_sigma * opt.rotation_sigma);
     }
   }
+  // One contiguous part of the frames per thread (core/batch_parallel.h), each in batches of opt.batch.
+  const int64_t threads = std::max(1, at::get_num_threads());
+  std::vector<std::vector<at::Tensor>> part_R(threads), part_t(threads);
+  auto run = [&](int64_t part, int64_t begin, int64_t end) {
+    torch::NoGradGuard thread_ng;  // grad mode is per thread
+    for (int64_t s = begin; s < end; s += opt.batch) {
+      auto idx = torch::arange(s, std::min(end, s + opt.batch), torch::kLong);
+      auto r = refine_steps(subset, su, chunk(rotations, idx), chunk(keypoints, idx), chunk(weight, idx), betas,
+                            out.prior, opt);
+      part_R[part].push_back(r.R.cpu());
+      part_t[part].push_back(r.t.cpu());
+    }
+  };
+  const bool split = device.is_cpu() && for_each_batch_part(F, 64, run) > 0;
+  if (!split) run(0, 0, F);
   std::vector<at::Tensor> out_R, out_t;
-  for (int64_t s = 0; s < F; s += opt.batch) {
-    auto idx = torch::arange(s, std::min(F, s + opt.batch), torch::kLong);
-    auto r = refine_steps(subset, su, chunk(rotations, idx), chunk(keypoints, idx), chunk(weight, idx), betas,
-                          out.prior, opt);
-    out_R.push_back(r.R.cpu());
-    out_t.push_back(r.t.cpu());
-  }
+  for (int64_t p = 0; p < threads; ++p)
+    for (size_t i = 0; i < part_R[p].size(); ++i) out_R.push_back(part_R[p][i]), out_t.push_back(part_t[p][i]);
   out.rotations = torch::cat(out_R);
   out.trans = torch::cat(out_t);
   return out;

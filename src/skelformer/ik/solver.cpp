@@ -141,6 +141,17 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
                             refined.prior));
   }
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
+  // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
+  std::vector<at::Tensor> errs;
+  for (int64_t s = 0; s < F; s += opt.batch) {
+    const int64_t e = std::min(F, s + opt.batch);
+    auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
+    auto pred = subset_.forward(r.rotations.slice(0, s, e).to(device_), b).keypoints.cpu() +
+                r.trans.slice(0, s, e).unsqueeze(1);
+    auto v = vis.slice(0, s, e).to(torch::kFloat);
+    errs.push_back(((pred - kp.slice(0, s, e)).norm(2, -1) * v).sum(1) / v.sum(1));
+  }
+  r.keypoint_error = F > 0 ? torch::cat(errs) : torch::zeros({0});
 
   torch::NoGradGuard ng;
   ForwardOptions fo;

@@ -52,6 +52,7 @@ struct SolveResult {
   at::Tensor vertices;         // [F, V, 3] when requested
   at::Tensor visible_count;    // [F] int64 visible keypoints per frame
   double noise_m = -1;         // keypoint noise estimated by the pose refinement (per-axis sigma, m); -1 if none
+  at::Tensor keypoint_error;   // [F] mean distance (m) of the answer's keypoints from the visible input ones (NaN: none)
 };
 
 /// The network with or without the mirror test (paper Sec. 4.3): keypoints [B, K, 3] in the weights' layout,
