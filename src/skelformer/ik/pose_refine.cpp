@@ -8,28 +8,9 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/tensor_npy.h"
 #include "skelformer/geometry/rotation.h"
+#include "skelformer/ik/sequence_fit.h"
 
 namespace skelformer {
-namespace {
-
-// Down-weights residuals [.., K] beyond `inlier_m`: w * min(1, inlier_m / r).
-at::Tensor robust_weights(const at::Tensor& w, const at::Tensor& residual, double inlier_m) {
-  return w * torch::clamp_max(inlier_m / residual.clamp_min(1e-9), 1.0);
-}
-
-// The translation that moves kp [n, K, 3] onto y in the robust weighted least-squares sense: [n, 3].
-at::Tensor fit_translation(const at::Tensor& kp, const at::Tensor& y, const at::Tensor& w0, double inlier_m) {
-  auto diff = y - kp;
-  auto w = w0.unsqueeze(-1);
-  auto t = (diff * w).sum(1) / w.sum(1).clamp_min(1e-9);
-  for (int pass = 0; pass < 2; ++pass) {
-    w = robust_weights(w0, (diff - t.unsqueeze(1)).norm(2, -1), inlier_m).unsqueeze(-1);
-    t = (diff * w).sum(1) / w.sum(1).clamp_min(1e-9);
-  }
-  return t;
-}
-
-}  // namespace
 
 void PoseRefineOptions::validate(int64_t num_joints) const {
   SF_THROW_IF(iterations < 0, "pose refinement: iterations must be >= 0, got {}", iterations);
@@ -44,7 +25,6 @@ void PoseRefineOptions::validate(int64_t num_joints) const {
 
 namespace {
 
-// The constant parts of the Jacobian for one shape (see refine_steps).
 // The constant parts of the Jacobian for one shape (see refine_steps), kept sparse: a keypoint is carried by a
 // few joints (its regressor's vertices' skinning weights), and each of those joints by its few ancestors.
 struct RefineSetup {
@@ -117,7 +97,7 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
   auto ok = (w0 > 0).sum(1) >= std::max<int64_t>(opt.min_keypoints, 1);  // [n]
   auto damping = torch::full({n}, opt.damping, d64);
   auto pose = subset.forward(R, b);
-  auto t = fit_translation(pose.keypoints, y, w0, opt.inlier_m);
+  auto t = robust_translation(pose.keypoints, y, w0, 2, opt.inlier_m);
   auto deviation = [&](const at::Tensor& Rc) {  // [n, 3 Jr] log(R_j R_ref,j^T)
     return matrix_to_axis_angle(torch::matmul(Rc.slice(1, 0, Jr), ref.slice(1, 0, Jr).transpose(-1, -2)))
         .reshape({n, 3 * Jr});
@@ -193,7 +173,7 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     pose.joints = torch::where(a3, pn.joints, pose.joints);
     pose.global_rotations = torch::where(a4, pn.global_rotations, pose.global_rotations);
   }
-  t = fit_translation(pose.keypoints, y, w0, opt.inlier_m);
+  t = robust_translation(pose.keypoints, y, w0, 2, opt.inlier_m);
   return {R, t, pose.keypoints + t.unsqueeze(1)};
 }
 

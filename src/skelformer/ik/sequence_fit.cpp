@@ -15,12 +15,23 @@ void check_inputs(const at::Tensor& R, const at::Tensor& kp, const at::Tensor& w
   check_shape(w, {Dim("F", R.size(0)), Dim("K", kp.size(1))}, "weight", fn);
 }
 
-// Down-weights residuals [.., K] beyond `inlier_m`: w * min(1, inlier_m / r).
+}  // namespace
+
 at::Tensor robust_weights(const at::Tensor& w, const at::Tensor& residual, double inlier_m) {
   return w * torch::clamp_max(inlier_m / residual.clamp_min(1e-9), 1.0);
 }
 
-}  // namespace
+at::Tensor robust_translation(const at::Tensor& kp, const at::Tensor& y, const at::Tensor& w0, int reweightings,
+                              double inlier_m) {
+  auto diff = y - kp;
+  auto w = w0.unsqueeze(-1);
+  auto t = (diff * w).sum(1) / w.sum(1).clamp_min(1e-9);
+  for (int pass = 0; pass < reweightings; ++pass) {
+    w = robust_weights(w0, (diff - t.unsqueeze(1)).norm(2, -1), inlier_m).unsqueeze(-1);
+    t = (diff * w).sum(1) / w.sum(1).clamp_min(1e-9);
+  }
+  return t;
+}
 
 void ShapeFitOptions::validate() const {
   SF_THROW_IF(!(prior > 0), "shape fit: prior must be > 0, got {}", prior);
@@ -105,15 +116,8 @@ RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at
       pred = torch::matmul(pred - j0, Q.transpose(1, 2)) + j0;
       root = torch::matmul(Q, root);
     }
-    auto diff = y - pred;
-    auto wt = w0.unsqueeze(-1);
-    auto t = (diff * wt).sum(1) / wt.sum(1).clamp_min(1e-9);
-    for (int pass = 0; pass < opt.reweightings; ++pass) {
-      auto rw = robust_weights(w0, (diff - t.unsqueeze(1)).norm(2, -1), opt.inlier_m).unsqueeze(-1);
-      t = (diff * rw).sum(1) / rw.sum(1).clamp_min(1e-9);
-    }
     roots.push_back(root);
-    trans.push_back(t);
+    trans.push_back(robust_translation(pred, y, w0, opt.reweightings, opt.inlier_m));
   }
   if (F == 0) return {torch::zeros({0, 3, 3}), torch::zeros({0, 3})};
   return {torch::cat(roots), torch::cat(trans)};

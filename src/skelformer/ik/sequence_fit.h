@@ -16,6 +16,15 @@
 
 namespace skelformer {
 
+/// The robust down-weighting shared by the fits after the network: w * min(1, inlier_m / r) for weights w and
+/// residual distances r of the same shape [.., K].
+at::Tensor robust_weights(const at::Tensor& w, const at::Tensor& residual, double inlier_m);
+
+/// The translation t [n, 3] that minimises sum_k w_k |kp_k + t - y_k|^2, with `reweightings` passes of
+/// robust_weights: kp, y [n, K, 3], w [n, K] >= 0 (frames with no weight get t = 0).
+at::Tensor robust_translation(const at::Tensor& kp, const at::Tensor& y, const at::Tensor& w, int reweightings,
+                              double inlier_m);
+
 struct ShapeFitOptions {
   double prior = 3e-3;       // weight of |b - b_init|^2 (m^2 per unit confidence); > 0
   int64_t max_frames = 256;  // frames used (evenly spaced over the sequence)
