@@ -6,44 +6,16 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "skelformer/body/body.h"
-#include "skelformer/body/default_body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/fit_test_support.h"
 
 namespace skelformer {
 namespace {
 
-const BodyModel& body() {
-  static const BodyModel b = make_default_body();
-  return b;
-}
-
-const BodySubset& subset() {
-  static const BodySubset s(body(), "wholebody65", 1);
-  return s;
-}
-
-at::Tensor keypoints_of(const at::Tensor& R, const at::Tensor& betas, const at::Tensor& trans) {
-  auto out = forward(body(), R, betas.expand({R.size(0), 16}), trans);
-  return regress_keypoints(body(), "wholebody65", out.vertices);
-}
-
-struct Sequence {
-  at::Tensor rotations, betas, trans, keypoints;
-};
-
-Sequence sequence(int64_t F, uint64_t seed) {
-  torch::manual_seed(seed);
-  Sequence s;
-  s.rotations = random_body_poses(F, rest_joints(body(), torch::zeros({1, 16})).squeeze(0));
-  s.rotations.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({F, 3}) * 0.5));
-  s.betas = torch::randn({16});
-  s.trans = torch::randn({F, 3});
-  s.keypoints = keypoints_of(s.rotations, s.betas, s.trans);
-  return s;
-}
+using fit_test::keypoints_of;
+using fit_test::sequence;
+using fit_test::subset;
 
 // The body joints (0..21) turned by random rotations of about `angle` radians each.
 at::Tensor perturbed(const at::Tensor& R, double angle) {

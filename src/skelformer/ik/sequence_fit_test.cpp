@@ -5,41 +5,15 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
-#include "skelformer/body/body.h"
-#include "skelformer/body/default_body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/fit_test_support.h"
 
 namespace skelformer {
 namespace {
 
-const BodyModel& body() {
-  static const BodyModel b = make_default_body();
-  return b;
-}
-
-const BodySubset& subset() {
-  static const BodySubset s(body(), "wholebody65", 1);
-  return s;
-}
-
-struct Sequence {
-  at::Tensor rotations, betas, trans, keypoints;
-};
-
-// F frames of random poses with one shape and a translation per frame, and their wholebody65 keypoints.
-Sequence sequence(int64_t F, uint64_t seed) {
-  torch::manual_seed(seed);
-  Sequence s;
-  s.rotations = random_body_poses(F, rest_joints(body(), torch::zeros({1, 16})).squeeze(0));
-  s.rotations.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({F, 3}) * 0.5));
-  s.betas = torch::randn({16});
-  s.trans = torch::randn({F, 3});
-  auto out = forward(body(), s.rotations, s.betas.expand({F, 16}), s.trans);
-  s.keypoints = regress_keypoints(body(), "wholebody65", out.vertices);
-  return s;
-}
+using fit_test::sequence;
+using fit_test::subset;
 
 double max_abs(const at::Tensor& a) { return a.abs().max().item<double>(); }
 
