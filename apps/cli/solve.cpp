@@ -57,7 +57,7 @@ int run_solve(const std::vector<std::string>& args) {
   app.add_flag("--no-shape-fit", no_shape_fit, "use the network's mean betas (no least-squares sequence shape)");
   app.add_option("--shape-prior", shape_prior, "weight of the network's betas in the shape fit (m^2)")
       ->capture_default_str();
-  app.add_option("--pose-iterations", pose_iterations, "Gauss-Newton steps fitting the body pose to the keypoints (0 = "
+  app.add_option("--pose-iterations", pose_iterations, "Levenberg-Marquardt steps fitting the body pose to the keypoints (0 = "
                  "the network's pose)")->capture_default_str();
   app.add_option("--pose-prior", pose_prior, "weight of the network's rotations in that fit (m^2/rad^2; 0 = from the estimated keypoint noise)")
       ->capture_default_str();
@@ -96,8 +96,7 @@ int run_solve(const std::vector<std::string>& args) {
   {
     auto err = r.keypoint_error.masked_select(torch::isfinite(r.keypoint_error));
     if (err.numel() > 0) {
-      auto sorted = std::get<0>(err.sort());
-      auto at = [&](double q) { return 1000 * sorted[static_cast<int64_t>(q * (sorted.numel() - 1))].item<double>(); };
+      auto at = [&](double q) { return 1000 * err.quantile(q).item<double>(); };
       const int64_t worst = torch::nan_to_num(r.keypoint_error, -1.0).argmax().item<int64_t>();
       log_info(fmt::format("solve: keypoints of the answer vs the input, mean per frame: median {:.1f} mm, p95 {:.1f} mm, "
                            "worst {:.1f} mm (frame {}){}", at(0.5), at(0.95), at(1.0), worst,

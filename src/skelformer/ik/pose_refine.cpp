@@ -102,9 +102,10 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     return matrix_to_axis_angle(torch::matmul(Rc.slice(1, 0, Jr), ref.slice(1, 0, Jr).transpose(-1, -2)))
         .reshape({n, 3 * Jr});
   };
-  auto energy = [&](const at::Tensor& r, const at::Tensor& w, const at::Tensor& dev) {  // [n]
-    return ((r * r).sum(-1) * w).sum(1).to(torch::kDouble) + prior * (dev * dev).sum(1).to(torch::kDouble);
+  auto energy = [&](const at::Tensor& r, const at::Tensor& w, const at::Tensor& d) {  // [n]
+    return ((r * r).sum(-1) * w).sum(1).to(torch::kDouble) + prior * (d * d).sum(1).to(torch::kDouble);
   };
+  auto dev = torch::zeros({n, 3 * Jr}, f32);  // deviation(R), kept with R (R starts at ref)
   for (int it = 0; it < opt.iterations; ++it) {
     auto r = pose.keypoints + t.unsqueeze(1) - y;               // [n, K, 3]
     auto w = robust_weights(w0, r.norm(2, -1), opt.inlier_m);  // [n, K]
@@ -139,7 +140,6 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     auto H = torch::cat({torch::cat({Hrr.reshape({n, 3 * Jr, 3 * Jr}), Hrt}, 2),
                          torch::cat({Hrt.transpose(1, 2), Htt}, 2)}, 1)
                  .to(torch::kDouble) + torch::diag_embed(prior_diag);
-    auto dev = deviation(R);
     auto dev_world = (Gp * dev.view({n, Jr, 1, 3})).sum(-1).reshape({n, 3 * Jr});  // G_parent dev (elementwise)
     // g_j = sum_k w_k a_kj x r_k, from E's antisymmetric part.
     auto g_rot = torch::stack({E.select(2, 1).select(2, 2) - E.select(2, 2).select(2, 1),
@@ -164,11 +164,13 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     Rn.slice(1, 0, Jr).copy_(torch::matmul(axis_angle_to_matrix(phi), R.slice(1, 0, Jr)));
     auto tn = t + x.slice(1, 3 * Jr);
     auto pn = subset.forward(Rn, b);
-    auto accept = energy(pn.keypoints + tn.unsqueeze(1) - y, w, deviation(Rn)) <= energy(r, w, dev);  // [n]
+    auto dev_n = deviation(Rn);
+    auto accept = energy(pn.keypoints + tn.unsqueeze(1) - y, w, dev_n) <= energy(r, w, dev);  // [n]
     damping = torch::where(accept, damping * 0.3, damping * 10.0);
     auto a4 = accept.view({n, 1, 1, 1}), a3 = accept.view({n, 1, 1});
     R = torch::where(a4, Rn, R);
     t = torch::where(accept.view({n, 1}), tn, t);
+    dev = torch::where(accept.view({n, 1}), dev_n, dev);
     pose.keypoints = torch::where(a3, pn.keypoints, pose.keypoints);
     pose.joints = torch::where(a3, pn.joints, pose.joints);
     pose.global_rotations = torch::where(a4, pn.global_rotations, pose.global_rotations);

@@ -136,9 +136,6 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     r.rotations = refined.rotations;
     r.trans = refined.trans;
     r.noise_m = refined.noise_m;
-    if (pr.adaptive_prior)
-      log_debug(fmt::format("solve: keypoint noise {:.1f} mm per axis, pose prior {:.4f}", 1000 * r.noise_m,
-                            refined.prior));
   }
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
   // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).

@@ -10,7 +10,7 @@
 //   4. Root: per frame, the rotation about the root joint (refine_root) and the translation that move the posed
 //      keypoints onto the input, weighted by confidence, with `trans_iterations` reweightings that down-weight
 //      keypoints farther than 5 cm from the fit (outliers) (fit_root, sequence_fit.h).
-//   5. Pose: a few Gauss-Newton steps on the body joints' local rotations and the translation that move the posed
+//   5. Pose: a few Levenberg-Marquardt steps on the body joints' local rotations and the translation that move the posed
 //      keypoints onto the input, with a prior that holds each rotation near the network's answer where the
 //      keypoints do not decide it (refine_pose, pose_refine.h).
 //   6. Joints (and vertices on request) come from the body's forward() with poses, aggregated betas and trans.
@@ -35,7 +35,7 @@ struct SolveOptions {
   bool refine_root = true;      // fit the root rotation to the keypoints (else translation only)
   bool fit_shape = true;        // least-squares sequence shape (else the network's mean betas)
   double shape_prior = 3e-3;    // weight of |b - b_network|^2 in the shape fit (m^2 per unit confidence)
-  int pose_iterations = 2;      // Gauss-Newton steps of the pose refinement (pose_refine.h); 0 = the network's pose
+  int pose_iterations = 2;      // Levenberg-Marquardt steps of the pose refinement (pose_refine.h); 0 = the network's pose
   double pose_prior = 0;        // weight of the squared rotation change there (m^2 per rad^2 per unit confidence);
                                 // 0 = from the keypoints' noise, estimated per sequence (adaptive_prior)
   bool refine_hands = false;    // refine the finger joints too (else the body's 22 joints)
