@@ -24,10 +24,14 @@ void print_eval(const std::string& label, const EvalMetrics& m) {
   if (m.noise_estimate_mm >= 0)
     std::printf("%-16s keypoint noise estimated by the pose refinement: %.1f mm per axis (mean over clips)\n", "",
                 m.noise_estimate_mm);
-  std::string joints;
-  for (size_t j = 0; j < m.joint_rotation_error_deg.size(); ++j)
-    joints += fmt::format("{}{:.1f}", j ? " " : "", m.joint_rotation_error_deg[j]);
-  std::printf("%-16s rotation error per joint (deg, SMPL+H order): %s\n", "", joints.c_str());
+  auto list = [](const std::vector<double>& v) {
+    std::string s;
+    for (size_t j = 0; j < v.size(); ++j) s += fmt::format("{}{:.1f}", j ? " " : "", v[j]);
+    return s;
+  };
+  std::printf("%-16s rotation error per joint (deg, SMPL+H order): %s\n", "", list(m.joint_rotation_error_deg).c_str());
+  std::printf("%-16s the mean pose's error per joint (deg):         %s\n", "",
+              list(m.mean_pose_joint_rotation_error_deg).c_str());
 }
 
 int run_train(const std::vector<std::string>& args) {
@@ -38,7 +42,7 @@ int run_train(const std::vector<std::string>& args) {
   PoseDataOptions pd;
   double occlusion = 0.2, noise = 0.02;
   int64_t eval_frames = 0;
-  bool eval_no_fit = false, eval_refine_hands = false, eval_mirror_only = false;
+  bool eval_no_fit = false, eval_refine_hands = false, eval_mirror_only = false, eval_recorded_hands = false;
   int eval_pose_iterations = SolveOptions{}.pose_iterations;
   double eval_pose_prior = SolveOptions{}.pose_prior;
   double eval_shape_prior = SolveOptions{}.shape_prior;
@@ -83,6 +87,8 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--eval-pose-prior", eval_pose_prior, "solve's pose prior in the evaluation (m^2/rad^2; 0 = adaptive)")
       ->capture_default_str();
   app.add_flag("--eval-refine-hands", eval_refine_hands, "refine the finger joints too in the evaluation");
+  app.add_flag("--eval-recorded-hands", eval_recorded_hands,
+               "keep the clips' own hands (rest for BVH) instead of random natural hands where a clip has no finger capture");
   app.add_flag("--eval-mirror-only", eval_mirror_only, "evaluate with the mirror test only");
   app.add_option("--eval-frames", eval_frames, "max frames per held-out clip (0 = all)")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
@@ -112,8 +118,10 @@ int run_train(const std::vector<std::string>& args) {
     eo.solve.pose_iterations = eval_no_fit ? 0 : eval_pose_iterations;
     eo.solve.pose_prior = eval_pose_prior;
     eo.solve.refine_hands = eval_refine_hands;
-    std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm\n", evaluate.c_str(),
-                poses.validation.size(), 100 * occlusion, 1000 * noise);
+    eo.recorded_hands = eval_recorded_hands;
+    std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm, %s hands\n",
+                evaluate.c_str(), poses.validation.size(), 100 * occlusion, 1000 * noise,
+                eval_recorded_hands ? "recorded" : "random natural");
     eo.solve.mirror_test = true;
     print_eval("mirror test", evaluate_solver(solver, poses.validation, eo));
     if (eval_mirror_only) return 0;

@@ -22,7 +22,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   EvalMetrics m;
   double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0, sn = 0;
   int64_t noise_clips = 0;
-  at::Tensor per_joint;
+  at::Tensor per_joint, per_joint_mean_pose;
+  auto mean_pose = solver.mean_pose().to(torch::kCPU, torch::kFloat);
   Progress progress("evaluate", static_cast<int64_t>(clips.size()), "clips");
   for (const auto& c : clips) {
     auto R = c.rotations.clone();
@@ -32,7 +33,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
       R = R.index_select(0, keep), T = T.index_select(0, keep);
     }
     const int64_t F = R.size(0);
-    if (!c.has_hands) R.slice(1, 22, 52).copy_(random_hand_poses(F, rest));
+    if (!c.has_hands && !opt.recorded_hands) R.slice(1, 22, 52).copy_(random_hand_poses(F, rest));
     auto betas = torch::randn({1, S}).expand({F, S}).contiguous();
     // Ground truth and corrupted keypoints in chunks.
     std::vector<at::Tensor> gt_j, gt_v, inputs, confs;
@@ -71,6 +72,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     st += (r.trans - T).norm(2, -1).sum().item<double>();
     if (r.noise_m >= 0) sn += r.noise_m, ++noise_clips;
     per_joint = per_joint.defined() ? per_joint + g.sum(0).to(torch::kDouble) : g.sum(0).to(torch::kDouble);
+    auto gm = geodesic_distance(mean_pose.unsqueeze(0).expand_as(R), R).sum(0).to(torch::kDouble);
+    per_joint_mean_pose = per_joint_mean_pose.defined() ? per_joint_mean_pose + gm : gm;
     m.frames += F;
     ++m.clips;
     progress.advance();
@@ -87,6 +90,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     m.body_rotation_error_deg = 180.0 / M_PI * sb / m.frames;
     auto pj = (per_joint * (180.0 / M_PI / m.frames)).contiguous();
     m.joint_rotation_error_deg.assign(pj.data_ptr<double>(), pj.data_ptr<double>() + pj.numel());
+    auto pm = (per_joint_mean_pose * (180.0 / M_PI / m.frames)).contiguous();
+    m.mean_pose_joint_rotation_error_deg.assign(pm.data_ptr<double>(), pm.data_ptr<double>() + pm.numel());
   }
   return m;
 }

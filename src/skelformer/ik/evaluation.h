@@ -1,12 +1,14 @@
 // Accuracy of a trained solver on held-out mocap under the paper's ablation protocol (Sec. 4.4, Tab. 3):
-// ground-truth poses from whole held-out clips (fingers: fixed random natural hands), one random shape per clip
+// ground-truth poses from whole held-out clips (clips without finger capture, such as CMU's: random natural hands
+// by default, or the hands as the clip has them with `recorded_hands`), one random shape per clip
 // (betas ~ N(0, I)), the clip's translation; keypoints from the body's own forward() and keypoint regressor;
 // each keypoint occluded with probability `occlusion` and Gaussian noise of `noise_m` added; then the full
 // `solve` path (mirror test, sequence betas, translation recovery).
 // Metrics (world frame, no alignment): MPJPE over the 52 joints, MPVPE over every vertex, mean geodesic error of
-// the 52 local rotations (and of the 22 body joints alone). Breakdown of the MPVPE: the predicted rotations with
-// the true shape and translation (pose only), the predicted shape with the true rotations and translation
-// (shape only), and the mean distance of the recovered root translation from the true one.
+// the 52 local rotations (and of the 22 body joints alone; per joint next to the error of a constant mean-pose
+// answer). Breakdown of the MPVPE: the predicted rotations with the true shape and translation (pose only), the
+// predicted shape with the true rotations and translation (shape only), and the mean distance of the recovered
+// root translation from the true one.
 #pragma once
 
 #include <cstdint>
@@ -23,6 +25,10 @@ struct EvalOptions {
   SolveOptions solve;               // mirror test, root and shape fits (vertices are always on)
   int64_t max_frames_per_clip = 0;  // > 0: evenly subsample longer clips
   uint64_t seed = 1;
+  // Clips without finger capture (PoseClip::has_hands false): false draws random natural hands per frame
+  // (random_hand_poses), true keeps the clip's own hands (the rest pose for retargeted BVH), as an AMASS
+  // evaluation keeps the constant hands of its captures without finger markers.
+  bool recorded_hands = false;
 };
 
 struct EvalMetrics {
@@ -30,6 +36,9 @@ struct EvalMetrics {
   double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
   double noise_estimate_mm = -1;  // mean over clips of solve's keypoint noise estimate (-1: not estimated)
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint
+  // [J] the same for a constant answer, the network's mean pose Theta_m (root: the identity): how much each
+  // joint moves in the clips, the error a joint that the keypoints tell nothing about would have.
+  std::vector<double> mean_pose_joint_rotation_error_deg;
   int64_t frames = 0, clips = 0;
 };
 

@@ -1,5 +1,6 @@
 // Tests of the ik module against the default body: the training FK subset vs body.h, BVH retargeting on real
-// CMU data, weights round trip and compatibility errors, `solve` on planted poses, and a short training run.
+// CMU data, weights round trip and compatibility errors, `solve` and the evaluation on planted poses, and a short
+// training run.
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
@@ -13,6 +14,7 @@
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/body_subset.h"
 #include "skelformer/ik/bvh_retarget.h"
+#include "skelformer/ik/evaluation.h"
 #include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/pose_prior.h"
 #include "skelformer/ik/solver.h"
@@ -252,6 +254,47 @@ TEST(Solve, MirrorTestKeepsASymmetricPlantedPose) {
   auto r = solver.solve(kp, torch::ones({1, 65}), "wholebody65", SolveOptions{});
   EXPECT_TRUE(torch::allclose(r.rotations.squeeze(0), pose, 1e-4, 1e-4));
   EXPECT_TRUE(torch::allclose(r.trans, trans, 1e-4, 1e-4));
+}
+
+TEST(Evaluate, ScoresEachJointAgainstTheTruthAndTheMeanPose) {
+  torch::manual_seed(5);
+  auto P = random_body_poses(1, rest()).squeeze(0);  // the planted network answers its mean pose P everywhere
+  auto model = planted_model(P);
+  IkSolver solver({model, meta_for(model)}, body(), "planted");
+  const int64_t F = 4;
+  PoseClip c;
+  c.name = "clip";
+  c.rotations = random_body_poses(F, rest());
+  c.rotations.slice(1, 22, 52).copy_(torch::eye(3).expand({F, 30, 3, 3}));  // like a retargeted BVH clip
+  c.trans = torch::zeros({F, 3});
+  c.has_hands = false;
+  EvalOptions eo;
+  eo.occlusion = 0;
+  eo.noise_m = 0;
+  eo.solve.mirror_test = false;
+  eo.solve.refine_root = eo.solve.fit_shape = false;
+  eo.solve.pose_iterations = 0;
+  eo.recorded_hands = true;
+  auto m = evaluate_solver(solver, {c}, eo);
+  auto expect = (geodesic_distance(P.expand_as(c.rotations), c.rotations).mean(0) * (180.0 / M_PI)).to(torch::kDouble);
+  ASSERT_EQ(m.frames, F);
+  ASSERT_EQ(m.joint_rotation_error_deg.size(), 52u);
+  ASSERT_EQ(m.mean_pose_joint_rotation_error_deg.size(), 52u);
+  for (int64_t j = 0; j < 52; ++j) {
+    EXPECT_NEAR(m.joint_rotation_error_deg[j], expect[j].item<double>(), 1e-2) << "joint " << j;
+    EXPECT_NEAR(m.mean_pose_joint_rotation_error_deg[j], expect[j].item<double>(), 1e-2) << "joint " << j;
+  }
+  EXPECT_NEAR(m.rotation_error_deg, expect.mean().item<double>(), 1e-2);
+  EXPECT_NEAR(m.body_rotation_error_deg, expect.slice(0, 0, 22).mean().item<double>(), 1e-2);
+  // Without recorded_hands the rest hands are replaced by random natural ones: the body joints score the same,
+  // the finger joints differently.
+  eo.recorded_hands = false;
+  auto r = evaluate_solver(solver, {c}, eo);
+  double body_diff = 0, hand_diff = 0;
+  for (int64_t j = 0; j < 52; ++j)
+    (j < 22 ? body_diff : hand_diff) += std::abs(r.joint_rotation_error_deg[j] - m.joint_rotation_error_deg[j]);
+  EXPECT_LT(body_diff, 1e-2);
+  EXPECT_GT(hand_diff, 30.0);  // more than a degree per finger joint on average
 }
 
 PoseData synthetic_data() {

@@ -81,6 +81,8 @@ class IkSolver {
 
   const WeightsMeta& meta() const { return weights_.meta; }
   const BodyModel& body() const { return body_; }
+  /// The network's mean pose Theta_m [J, 3, 3] (local rotations; the root is the identity).
+  const at::Tensor& mean_pose() const { return weights_.model->mean_pose; }
 
  private:
   LoadedWeights weights_;
