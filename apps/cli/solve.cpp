@@ -35,6 +35,8 @@ std::string results_json(const SolveResult& r, double fps, bool with_vertices) {
   j["betas_per_frame"] = rows(r.betas_per_frame);
   j["trans"] = rows(r.trans);
   j["joints"] = rows(r.joints.reshape({r.joints.size(0), -1}));
+  auto e = r.keypoint_error.to(torch::kDouble).contiguous();  // NaN (no visible keypoint) is written as null
+  j["keypoint_error"] = std::vector<double>(e.data_ptr<double>(), e.data_ptr<double>() + e.numel());
   if (with_vertices) j["vertices"] = rows(r.vertices.reshape({r.vertices.size(0), -1}));
   return j.dump() + "\n";
 }
@@ -113,6 +115,7 @@ int run_solve(const std::vector<std::string>& args) {
     m.betas = r.betas;
     m.betas_per_frame = r.betas_per_frame;
     m.joints = r.joints;
+    m.keypoint_error = r.keypoint_error;
     if (vertices) m.vertices = r.vertices;
     m.fps = k.fps;
     m.gender = "neutral";

@@ -33,6 +33,12 @@ void MotionSequence::validate(const std::string& what) const {
   if (betas_per_frame.defined()) check_shape(betas_per_frame, {Dim("F", F), Dim("S", betas.size(0))}, "betas_per_frame", what, true);
   if (joints.defined()) check_shape(joints, {Dim("F", F), "J", 3}, "joints", what, true);
   if (vertices.defined()) check_shape(vertices, {Dim("F", F), "V", 3}, "vertices", what, true);
+  if (keypoint_error.defined()) {
+    check_shape(keypoint_error, {Dim("F", F)}, "keypoint_error", what, false);
+    SF_THROW_IF(!torch::isnan(keypoint_error).logical_or(torch::isfinite(keypoint_error).logical_and(keypoint_error >= 0))
+                     .all().item<bool>(),
+                "{}: keypoint_error must be >= 0 or NaN (a frame with no visible keypoint)", what);
+  }
   SF_THROW_IF(!(fps >= 0), "{}: mocap_framerate must be >= 0, got {}", what, fps);
 }
 
@@ -99,6 +105,8 @@ MotionSequence read_amass_npz(const std::string& path) {
   }
   if (npz.count("joints")) m.joints = npy_to_tensor(npz.at("joints"), path + ":joints", torch::kFloat);
   if (npz.count("vertices")) m.vertices = npy_to_tensor(npz.at("vertices"), path + ":vertices", torch::kFloat);
+  if (npz.count("keypoint_error"))
+    m.keypoint_error = npy_to_tensor(npz.at("keypoint_error"), path + ":keypoint_error", torch::kFloat);
   m.validate(path);
   return m;
 }
@@ -115,6 +123,8 @@ void write_amass_npz(const std::string& path, const MotionSequence& m) {
     npz["betas_per_frame"] = tensor_to_npy(m.betas_per_frame.to(torch::kFloat).cpu().contiguous());
   if (m.joints.defined()) npz["joints"] = tensor_to_npy(m.joints.to(torch::kFloat).cpu().contiguous());
   if (m.vertices.defined()) npz["vertices"] = tensor_to_npy(m.vertices.to(torch::kFloat).cpu().contiguous());
+  if (m.keypoint_error.defined())
+    npz["keypoint_error"] = tensor_to_npy(m.keypoint_error.to(torch::kFloat).cpu().contiguous());
   write_npz(path, npz);
 }
 

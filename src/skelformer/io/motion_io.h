@@ -13,7 +13,8 @@
 //   gender           string (optional; "neutral" when absent)
 // Written (the IK results npz contract): poses [F,156] float64, betas [S] float64, trans [F,3] float64,
 // mocap_framerate float64, gender string, and when present betas_per_frame [F,S] float32, joints [F,J,3]
-// float32, vertices [F,V,3] float32.
+// float32, vertices [F,V,3] float32, keypoint_error [F] float32 (metres; NaN for a frame with no visible
+// keypoint; the only member that may hold NaN).
 #pragma once
 
 #include <ATen/Tensor.h>
@@ -33,6 +34,7 @@ struct MotionSequence {
   at::Tensor betas_per_frame;  // [F, S]
   at::Tensor joints;           // [F, J, 3] metres, world frame
   at::Tensor vertices;         // [F, V, 3] metres, world frame
+  at::Tensor keypoint_error;   // [F] metres: mean distance of the answer's keypoints from the visible input ones
 
   int64_t num_frames() const { return poses.defined() ? poses.size(0) : 0; }
   /// Throws Error naming `what` when shapes disagree (see the header comment), or values are not finite.

@@ -37,6 +37,27 @@ TEST(MotionIo, RoundTripsTheIkResultsContract) {
   EXPECT_TRUE(torch::allclose(back.joints, m.joints));
   EXPECT_DOUBLE_EQ(back.fps, 30.0);
   EXPECT_EQ(back.source_layout, "smplh");
+  EXPECT_FALSE(back.keypoint_error.defined());
+}
+
+TEST(MotionIo, KeepsThePerFrameKeypointErrorWithItsMissingFrames) {
+  MotionSequence m;
+  m.poses = torch::zeros({3, 156}, torch::kDouble);
+  m.trans = torch::zeros({3, 3}, torch::kDouble);
+  m.betas = torch::zeros({16}, torch::kDouble);
+  m.keypoint_error = torch::tensor({0.01f, NAN, 0.2f});  // frame 1: no visible keypoint
+  const auto path = tmp("kperr.npz");
+  write_amass_npz(path, m);
+  auto back = read_amass_npz(path);
+  ASSERT_TRUE(back.keypoint_error.defined());
+  EXPECT_TRUE(torch::isnan(back.keypoint_error[1]).item<bool>());
+  EXPECT_FLOAT_EQ(back.keypoint_error[2].item<float>(), 0.2f);
+  m.keypoint_error = torch::tensor({0.01f, 0.02f});  // wrong length
+  EXPECT_THROW(write_amass_npz(path, m), Error);
+  m.keypoint_error = torch::tensor({0.01f, -1.0f, 0.0f});  // negative
+  EXPECT_THROW(write_amass_npz(path, m), Error);
+  m.keypoint_error = torch::tensor({0.01f, INFINITY, 0.0f});
+  EXPECT_THROW(write_amass_npz(path, m), Error);
 }
 
 TEST(MotionIo, ConvertsSmplAndSmplxLayouts) {
