@@ -11,6 +11,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/io/body_model_io.h"
+#include "skelformer/io/motion_io.h"
 
 namespace skelformer::cli {
 namespace {
@@ -49,16 +50,15 @@ void print_info(const BodyModel& m) {
   }
 }
 
-// Poses one frame of `seq` (betas and trans from the file when present) in float64 -> vertices [V, 3].
-at::Tensor pose_frame(const BodyModel& m, const BodySequence& seq, int64_t frame, const std::string& path) {
+// Poses one frame of `seq` (its rows as stored, so a model of the file's family gets every joint; the sequence's
+// betas and trans) in float64 -> vertices [V, 3].
+at::Tensor pose_frame(const BodyModel& m, const MotionSequence& seq, int64_t frame, const std::string& path) {
   const int64_t F = seq.num_frames();
   SF_THROW_IF(frame < 0 || frame >= F, "{}: frame {} is out of range: the file has {} frames (0..{})", path, frame, F,
               F - 1);
-  auto poses = seq.poses.narrow(0, frame, 1).to(at::kDouble);
-  at::Tensor betas, trans;
-  if (seq.betas.defined())
-    betas = (seq.betas.dim() == 2 ? seq.betas.narrow(0, frame, 1) : seq.betas.unsqueeze(0)).to(at::kDouble);
-  if (seq.trans.defined()) trans = seq.trans.narrow(0, frame, 1).to(at::kDouble);
+  const auto& rows = seq.poses_as_stored.defined() ? seq.poses_as_stored : seq.poses;
+  auto poses = rows.narrow(0, frame, 1).to(at::kDouble);
+  auto betas = seq.betas.unsqueeze(0).to(at::kDouble), trans = seq.trans.narrow(0, frame, 1).to(at::kDouble);
   torch::NoGradGuard no_grad;
   return forward_axis_angle(m, poses, betas, trans).vertices[0];
 }
@@ -100,7 +100,7 @@ int run_body(const std::vector<std::string>& args) {
                          m.num_vertices(), m.num_joints(), m.num_betas()));
   } else if (pose->parsed()) {
     auto m = load_body_model(pose_model);
-    auto seq = read_body_sequence_npz(pose_file);
+    auto seq = read_amass_npz(pose_file);
     auto v = pose_frame(m, seq, pose_frame_index, pose_file);
     write_obj(pose_obj, v, m.faces);
     log_info(fmt::format("wrote {} (frame {} of {}, model '{}')", pose_obj, pose_frame_index, seq.num_frames(),
@@ -110,14 +110,14 @@ int run_body(const std::vector<std::string>& args) {
     auto m = load_body_model("default");
     const std::string model_path = (fs::path(demo_out) / "default_body.npz").string();
     write_body_model_npz(m, model_path);
-    BodySequence seq;
-    seq.poses = demo_poses();
-    seq.trans = demo_trans();
-    seq.betas = at::zeros({m.num_betas()});
+    MotionSequence seq;
+    seq.poses = demo_poses().to(at::kDouble);
+    seq.trans = demo_trans().to(at::kDouble);
+    seq.betas = at::zeros({m.num_betas()}, at::kDouble);
     seq.fps = 1.0;
     seq.gender = "neutral";
     const std::string seq_path = (fs::path(demo_out) / "demo_poses.npz").string();
-    write_body_sequence_npz(seq, seq_path);
+    write_amass_npz(seq_path, seq);
     std::printf("%s\n%s\n", model_path.c_str(), seq_path.c_str());
     const auto names = demo_pose_names();
     for (int64_t i = 0; i < seq.num_frames(); ++i) {

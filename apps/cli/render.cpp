@@ -8,6 +8,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/io/body_model_io.h"
+#include "skelformer/io/motion_io.h"
 #include "skelformer/render/mesh_render.h"
 #if __has_include("skelformer/body/demo_poses.h")
 #include "skelformer/body/demo_poses.h"
@@ -77,17 +78,16 @@ int run_render(const std::vector<std::string>& args) {
   if (demo) add_panels(pose_vertices(m, demo_poses(), {}, demo_trans()));
 #endif
   if (!poses_path.empty()) {
-    BodySequence seq = read_body_sequence_npz(poses_path);
+    MotionSequence seq = read_amass_npz(poses_path);
     auto frames = parse_frames(frames_str);
     for (int64_t f : frames) {
       SF_THROW_IF(f >= seq.num_frames(), "{}: frame {} requested, the file has {} frames (0..{})", poses_path, f,
                   seq.num_frames(), seq.num_frames() - 1);
     }
     auto idx = torch::tensor(frames, torch::kLong);
-    at::Tensor betas = seq.betas;
-    if (betas.defined() && betas.dim() == 2) betas = betas.index_select(0, idx);
-    at::Tensor trans = seq.trans.defined() ? seq.trans.index_select(0, idx) : at::Tensor();
-    add_panels(pose_vertices(m, seq.poses.index_select(0, idx), betas, trans));
+    const auto& rows = seq.poses_as_stored.defined() ? seq.poses_as_stored : seq.poses;  // the file's family
+    auto betas = seq.betas.unsqueeze(0).expand({idx.size(0), seq.betas.size(0)});
+    add_panels(pose_vertices(m, rows.index_select(0, idx), betas, seq.trans.index_select(0, idx)));
   }
   Image img = render_panels(panels, opt);
   write_png(img, out);

@@ -203,66 +203,6 @@ void write_body_model_npz(const BodyModel& m, const std::string& path) {
   write_npz(path, z, /*compress=*/true);
 }
 
-int64_t BodySequence::num_frames() const { return poses.defined() ? poses.size(0) : 0; }
-
-BodySequence read_body_sequence_npz(const std::string& path) {
-  const Npz z = read_npz(path);
-  BodySequence s;
-  auto numeric = [&](const std::string& key) {
-    const auto& a = z.at(key);
-    SF_THROW_IF(!a.is_numeric(), "{}: array '{}' holds strings, expected numbers", path, key);
-    return npy_to_tensor(a, path + ":" + key, at::kFloat);
-  };
-  if (z.count("poses")) {
-    s.poses = numeric("poses");
-    SF_THROW_IF(s.poses.dim() != 2 || s.poses.size(1) % 3 != 0,
-                "{}: array 'poses' has shape {}, expected [F, 3J] axis-angle (156 for SMPL+H)", path,
-                shape_string(s.poses.sizes()));
-  } else {
-    SF_THROW_IF(!z.count("root_orient") || !z.count("pose_body"),
-                "{}: missing array 'poses' ([F, 156] axis-angle), and no 'root_orient' + 'pose_body' either", path);
-    auto root = numeric("root_orient"), body = numeric("pose_body");
-    SF_THROW_IF(root.dim() != 2 || root.size(1) != 3, "{}: array 'root_orient' has shape {}, expected [F, 3]", path,
-                shape_string(root.sizes()));
-    SF_THROW_IF(body.dim() != 2 || body.size(0) != root.size(0) || body.size(1) != 63,
-                "{}: array 'pose_body' has shape {}, expected [F={}, 63]", path, shape_string(body.sizes()),
-                root.size(0));
-    auto hand = z.count("pose_hand") ? numeric("pose_hand") : at::zeros({root.size(0), 90});
-    SF_THROW_IF(hand.dim() != 2 || hand.size(0) != root.size(0) || hand.size(1) != 90,
-                "{}: array 'pose_hand' has shape {}, expected [F={}, 90]", path, shape_string(hand.sizes()),
-                root.size(0));
-    s.poses = at::cat({root, body, hand}, 1);
-  }
-  const int64_t F = s.poses.size(0);
-  if (z.count("betas")) {
-    s.betas = numeric("betas");
-    SF_THROW_IF(!(s.betas.dim() == 1 || (s.betas.dim() == 2 && (s.betas.size(0) == F || s.betas.size(0) == 1))),
-                "{}: array 'betas' has shape {}, expected [S] or [F={}, S]", path, shape_string(s.betas.sizes()), F);
-    if (s.betas.dim() == 2 && s.betas.size(0) == 1) s.betas = s.betas.squeeze(0);
-  }
-  if (z.count("trans")) {
-    s.trans = numeric("trans");
-    SF_THROW_IF(s.trans.dim() != 2 || s.trans.size(0) != F || s.trans.size(1) != 3,
-                "{}: array 'trans' has shape {}, expected [F={}, 3]", path, shape_string(s.trans.sizes()), F);
-  }
-  for (const char* key : {"mocap_framerate", "mocap_frame_rate"})
-    if (z.count(key) && z.at(key).is_numeric() && z.at(key).numel() == 1) s.fps = z.at(key).to_doubles()[0];
-  if (z.count("gender") && z.at("gender").is_string() && z.at("gender").numel() == 1)
-    s.gender = z.at("gender").to_strings()[0];
-  return s;
-}
-
-void write_body_sequence_npz(const BodySequence& seq, const std::string& path) {
-  SF_THROW_IF(!seq.poses.defined() || seq.poses.dim() != 2, "write_body_sequence_npz({}): poses must be [F, 3J]", path);
-  Npz z;
-  z["poses"] = float32_array(seq.poses);
-  if (seq.betas.defined()) z["betas"] = float32_array(seq.betas);
-  if (seq.trans.defined()) z["trans"] = float32_array(seq.trans);
-  z["mocap_framerate"] = NpyArray::scalar_double(seq.fps);
-  z["gender"] = NpyArray::scalar_string(seq.gender.empty() ? "neutral" : seq.gender);
-  write_npz(path, z, /*compress=*/true);
-}
-
 void write_obj(const std::string& path, const at::Tensor& vertices, const at::Tensor& faces) {
   SF_THROW_IF(!vertices.defined() || vertices.dim() != 2 || vertices.size(1) != 3,
               "write_obj({}): vertices must be [V, 3]", path);

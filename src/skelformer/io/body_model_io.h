@@ -45,24 +45,6 @@ BodyModel read_body_model_npz(const std::string& path, const std::string& gender
 /// Writes `m` (any device) atomically in the SMPL+H npz layout (see above).
 void write_body_model_npz(const BodyModel& m, const std::string& path);
 
-/// A pose sequence in AMASS layout, as stored.
-struct BodySequence {
-  at::Tensor poses;   // [F, 3J'] float32 axis-angle (radians): 156 (SMPL+H), 72 (SMPL), 165 (SMPL-X) ...
-  at::Tensor betas;   // [S'] or [F, S'] float32, undefined when the file has none
-  at::Tensor trans;   // [F, 3] float32 metres, undefined when the file has none
-  double fps = 0;     // mocap_framerate / mocap_frame_rate, 0 when absent
-  std::string gender; // "" when absent
-  int64_t num_frames() const;
-};
-
-/// Reads `poses` [F, 3J'] (or AMASS's split `root_orient` [F,3] + `pose_body` [F,63] + optional `pose_hand`
-/// [F,90], joined to [F,156]), optional `betas`, `trans` [F,3], `mocap_framerate` or `mocap_frame_rate`, `gender`.
-/// Errors name the file and the array.
-BodySequence read_body_sequence_npz(const std::string& path);
-
-/// Writes poses, betas (if defined), trans (if defined), mocap_framerate, gender ("neutral" when empty).
-void write_body_sequence_npz(const BodySequence& seq, const std::string& path);
-
 /// Writes a triangle mesh as Wavefront OBJ (atomically): vertices [V, 3] metres (9 significant digits, so
 /// float32 values round-trip), faces [F, 3] 0-based (written 1-based).
 void write_obj(const std::string& path, const at::Tensor& vertices, const at::Tensor& faces);

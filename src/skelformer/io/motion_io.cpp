@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/npy.h"
 #include "skelformer/core/tensor_npy.h"
@@ -10,22 +11,18 @@ namespace skelformer {
 
 at::Tensor poses_to_smplh(const at::Tensor& poses, const std::string& what) {
   SF_THROW_IF(poses.dim() != 2, "{}: poses must be [F, 72 | 156 | 165], got {}", what, shape_string(poses.sizes()));
-  auto p = poses.to(torch::kDouble);
-  const int64_t F = p.size(0), W = p.size(1);
-  if (W == 156) return p.contiguous();
-  if (W == 72) {  // SMPL: 24 joints, 22/23 are the hands (no SMPL+H counterpart); fingers at rest
-    return torch::cat({p.slice(1, 0, 66), torch::zeros({F, 90}, p.options())}, 1);
-  }
-  if (W == 165) {  // SMPL-X: 0..21 body, 22 jaw, 23/24 eyes, 25..54 hands (SMPL+H finger order)
-    return torch::cat({p.slice(1, 0, 66), p.slice(1, 75, 165)}, 1);
-  }
-  SF_THROW("{}: poses has {} values per frame; expected 156 (SMPL+H), 72 (SMPL) or 165 (SMPL-X)", what, W);
+  const int64_t W = poses.size(1);
+  SF_THROW_IF(W != 72 && W != 156 && W != 165,
+              "{}: poses has {} values per frame; expected 156 (SMPL+H), 72 (SMPL) or 165 (SMPL-X)", what, W);
+  // SMPL's hand joints 22/23 and SMPL-X's jaw/eyes have no SMPL+H counterpart; missing fingers are at rest.
+  return convert_poses(poses.to(torch::kDouble), pose_family_of_width(W), BodyFamily::kSMPLH).contiguous();
 }
 
 void MotionSequence::validate(const std::string& what) const {
   SF_THROW_IF(!poses.defined(), "{}: no poses", what);
   check_shape(poses, {"F", 156}, "poses", what, true);
   const int64_t F = poses.size(0);
+  if (poses_as_stored.defined()) check_shape(poses_as_stored, {Dim("F", F), "3J"}, "poses", what, true);
   SF_THROW_IF(!trans.defined(), "{}: no trans", what);
   check_shape(trans, {Dim("F", F), 3}, "trans", what, true);
   SF_THROW_IF(!betas.defined(), "{}: no betas", what);
@@ -65,6 +62,7 @@ MotionSequence read_amass_npz(const std::string& path) {
   SF_THROW_IF(raw.dim() != 2, "{}: poses must be [F, 156], got {}", path, shape_string(raw.sizes()));
   m.source_layout = raw.size(1) == 72 ? "smpl" : raw.size(1) == 165 ? "smplx" : "smplh";
   m.poses = poses_to_smplh(raw, path + ":poses");
+  m.poses_as_stored = raw.to(torch::kDouble);
   const int64_t F = m.poses.size(0);
   if (npz.count("trans")) {
     m.trans = npy_to_tensor(npz.at("trans"), path + ":trans", torch::kDouble);
@@ -74,8 +72,9 @@ MotionSequence read_amass_npz(const std::string& path) {
   }
   if (npz.count("betas")) {
     auto b = npy_to_tensor(npz.at("betas"), path + ":betas", torch::kDouble);
+    if (b.dim() == 2 && b.size(0) == 1 && F != 1) b = b.squeeze(0);
     SF_THROW_IF(b.dim() != 1 && !(b.dim() == 2 && b.size(0) == F),
-                "{}: betas must be [S] or [F, S], got {}", path, shape_string(b.sizes()));
+                "{}: betas must be [S], [1, S] or [F={}, S], got {}", path, F, shape_string(b.sizes()));
     if (b.dim() == 2) {
       m.betas_per_frame = b;
       m.betas = b.mean(0);
@@ -83,7 +82,7 @@ MotionSequence read_amass_npz(const std::string& path) {
       m.betas = b;
     }
   } else {
-    m.betas = torch::zeros({16}, torch::kDouble);
+    m.betas = torch::zeros({0}, torch::kDouble);  // none stored: a body pads them to its own S
   }
   if (npz.count("betas_per_frame")) {
     m.betas_per_frame = npy_to_tensor(npz.at("betas_per_frame"), path + ":betas_per_frame", torch::kDouble);
@@ -116,7 +115,7 @@ void write_amass_npz(const std::string& path, const MotionSequence& m) {
   Npz npz;
   npz["poses"] = tensor_to_npy(m.poses.to(torch::kDouble).cpu().contiguous());
   npz["trans"] = tensor_to_npy(m.trans.to(torch::kDouble).cpu().contiguous());
-  npz["betas"] = tensor_to_npy(m.betas.to(torch::kDouble).cpu().contiguous());
+  if (m.betas.numel() > 0) npz["betas"] = tensor_to_npy(m.betas.to(torch::kDouble).cpu().contiguous());
   npz["mocap_framerate"] = NpyArray::scalar_double(m.fps);
   npz["gender"] = NpyArray::scalar_string(m.gender);
   if (m.betas_per_frame.defined())

@@ -8,7 +8,8 @@
 //                    Files without `poses` but with `root_orient` [F,3], `pose_body` [F,63] and optional
 //                    `pose_hand` [F,90] (AMASS SMPL-X "G" files) are assembled.
 //   trans            [F, 3] metres (zeros when absent)
-//   betas            [S] or [F, S] (S kept as stored: never truncated or padded here)
+//   betas            [S], [1, S] or [F, S] (S kept as stored: never truncated or padded here; [F, S] is averaged
+//                    into `betas` and kept in `betas_per_frame`; [0] when absent, and then not written)
 //   mocap_framerate  scalar fps (also `mocap_frame_rate`; 0 when absent)
 //   gender           string (optional; "neutral" when absent)
 // Written (the IK results npz contract): poses [F,156] float64, betas [S] float64, trans [F,3] float64,
@@ -25,8 +26,11 @@ namespace skelformer {
 
 struct MotionSequence {
   at::Tensor poses;            // [F, 156] float64 SMPL+H axis-angle
+  at::Tensor poses_as_stored;  // [F, 3J'] float64 the file's rows before conversion (72 | 156 | 165), for posing a
+                               // model of the file's own family without losing SMPL's hand or SMPL-X's jaw/eye
+                               // joints; read_amass_npz sets it, the writer ignores it (undefined: use poses)
   at::Tensor trans;            // [F, 3] float64 metres
-  at::Tensor betas;            // [S] float64 (per sequence)
+  at::Tensor betas;            // [S] float64 (per sequence; S = 0: none stored)
   double fps = 0.0;            // mocap_framerate
   std::string gender = "neutral";
   std::string source_layout = "smplh";  // "smpl" | "smplh" | "smplx": the pose layout in the file
@@ -46,7 +50,8 @@ MotionSequence read_amass_npz(const std::string& path);
 /// Writes the sequence (validated first) atomically.
 void write_amass_npz(const std::string& path, const MotionSequence& m);
 
-/// Converts axis-angle pose rows to SMPL+H: [F, 72 | 156 | 165] -> [F, 156] float64. `what` names the source.
+/// Converts axis-angle pose rows to SMPL+H: [F, 72 | 156 | 165] -> [F, 156] float64 (body.h's convert_poses).
+/// `what` names the source.
 at::Tensor poses_to_smplh(const at::Tensor& poses, const std::string& what);
 
 }  // namespace skelformer

@@ -70,6 +70,18 @@ TEST(MotionIo, ConvertsSmplAndSmplxLayouts) {
   auto hx = poses_to_smplh(smplx, "smplx");
   EXPECT_TRUE(torch::equal(hx.slice(1, 66), smplx.slice(1, 75)));  // jaw and eyes dropped
   EXPECT_THROW(poses_to_smplh(torch::zeros({2, 100}), "odd"), Error);
+  // A file keeps its rows as stored, for posing a model of its own family with every joint.
+  Npz npz;
+  npz["poses"] = tensor_to_npy(smpl);
+  npz["betas"] = tensor_to_npy(torch::randn({1, 10}, torch::kDouble));  // [1, S] is one shape
+  const auto path = tmp("smpl.npz");
+  write_npz(path, npz);
+  auto m = read_amass_npz(path);
+  EXPECT_EQ(m.source_layout, "smpl");
+  EXPECT_TRUE(torch::equal(m.poses, h));
+  EXPECT_TRUE(torch::equal(m.poses_as_stored, smpl));
+  EXPECT_EQ(m.betas.sizes(), (std::vector<int64_t>{10}));
+  EXPECT_EQ(m.trans.sizes(), (std::vector<int64_t>{2, 3}));
 }
 
 TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
@@ -84,6 +96,13 @@ TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
   EXPECT_EQ(m.poses.sizes(), (std::vector<int64_t>{4, 156}));
   EXPECT_EQ(m.betas.size(0), 10);  // never padded or truncated here
   EXPECT_DOUBLE_EQ(m.fps, 60.0);
+  // Without betas: none (S = 0), and none written back.
+  npz.erase("betas");
+  write_npz(path, npz);
+  m = read_amass_npz(path);
+  EXPECT_EQ(m.betas.numel(), 0);
+  write_amass_npz(path, m);
+  EXPECT_FALSE(read_npz(path).count("betas"));
   Npz empty;
   empty["trans"] = tensor_to_npy(torch::zeros({4, 3}));
   write_npz(path, empty);
