@@ -58,6 +58,9 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--lr-min", t.lr_min, "final learning rate of the cosine decay")->capture_default_str();
   app.add_option("--weight-decay", t.weight_decay, "AdamW weight decay")->capture_default_str();
   app.add_option("--synthetic", t.augment.synthetic_fraction, "share of synthetic poses per batch")->capture_default_str();
+  app.add_option("--limb-mix", t.augment.limb_mix,
+                 "per limb and data sample, the probability that the limb comes from another data frame")
+      ->capture_default_str();
   app.add_option("--occlusion-max", t.augment.occlusion_max, "max per-sample occlusion rate")->capture_default_str();
   app.add_option("--noise-max", t.augment.noise_max_m, "max per-sample noise sigma (m)")->capture_default_str();
   app.add_option("--outliers", t.augment.outlier_prob, "per-keypoint outlier probability")->capture_default_str();

@@ -46,6 +46,7 @@ void AugmentOptions::validate() const {
   SF_THROW_IF(yaw_max_deg < 0 || yaw_max_deg > 180, "augment: yaw_max_deg must be in [0, 180]");
   SF_THROW_IF(shape_std < 0, "augment: shape_std must be >= 0");
   SF_THROW_IF(synthetic_fraction < 0 || synthetic_fraction > 1, "augment: synthetic_fraction must be in [0, 1]");
+  SF_THROW_IF(!(limb_mix >= 0 && limb_mix <= 1), "augment: limb_mix must be in [0, 1], got {}", limb_mix);
 }
 
 at::Tensor random_body_rotations(int64_t n, double yaw_max_deg, double tilt_max_deg) {
@@ -59,6 +60,20 @@ at::Tensor random_body_rotations(int64_t n, double yaw_max_deg, double tilt_max_
   return torch::matmul(axis_angle_to_matrix(aa_tilt), axis_angle_to_matrix(aa_yaw));
 }
 
+void mix_limbs(at::Tensor& R, const at::Tensor& data, double p) {
+  if (p <= 0) return;
+  // SMPL+H body joints of each limb (collar, shoulder, elbow, wrist; hip, knee, ankle, foot).
+  static const std::vector<std::vector<int64_t>> kLimbs = {{13, 16, 18, 20}, {14, 17, 19, 21}, {1, 4, 7, 10},
+                                                          {2, 5, 8, 11}};
+  const int64_t n = R.size(0);
+  for (const auto& limb : kLimbs) {
+    auto j = torch::tensor(limb, torch::kLong);
+    auto take = (torch::rand({n}) < p).view({n, 1, 1, 1});
+    auto donor = data.index_select(0, torch::randint(data.size(0), {n}, torch::kLong)).index_select(1, j);
+    R.index_copy_(1, j, torch::where(take, donor, R.index_select(1, j)));
+  }
+}
+
 TrainingBatch make_training_batch(const at::Tensor& data, const at::Tensor& has_hands, int64_t batch,
                                   const BodySubset& subset, const at::Tensor& rest_joints, int64_t num_betas,
                                   const AugmentOptions& aug, at::Device device) {
@@ -70,6 +85,7 @@ TrainingBatch make_training_batch(const at::Tensor& data, const at::Tensor& has_
   if (n_data > 0) {
     auto idx = torch::randint(data.size(0), {n_data}, torch::kLong);
     auto R = data.index_select(0, idx).clone();
+    mix_limbs(R, data, aug.limb_mix);
     auto no_hands = has_hands.index_select(0, idx).logical_not().view({n_data, 1, 1, 1});
     auto hands = random_hand_poses(n_data, rest_joints);
     R.slice(1, 22, 52).copy_(torch::where(no_hands, hands, R.slice(1, 22, 52)));

@@ -1,5 +1,5 @@
 // Building one training (or validation) batch (paper Sec. 3.4-3.5): poses from the data and the synthetic source,
-// natural hands where the data has none, a random body rotation, random shapes, ground-truth keypoints from the
+// limbs mixed between data frames (optional), natural hands where the data has none, a random body rotation, random shapes, ground-truth keypoints from the
 // body's regressor after FK, then the input corruptions (occlusion, Gaussian noise, outliers).
 #pragma once
 
@@ -18,6 +18,10 @@ struct AugmentOptions {
   double tilt_max_deg = 30.0;     // ... then a tilt of up to this angle
   double shape_std = 1.0;         // betas ~ N(0, shape_std^2) (shape augmentation)
   double synthetic_fraction = 0.2;  // share of the batch from random_body_poses
+  // Limb mixing: for each data sample and each limb (either arm from the collar to the wrist, either leg from the
+  // hip to the toes), with this probability the limb's local rotations come from another random data frame.
+  // New combinations of real limb postures; the data has 25 k frames, which the network starts to memorise.
+  double limb_mix = 0.0;
   void validate() const;
 };
 
@@ -35,6 +39,10 @@ struct TrainingBatch {
 /// A random yaw about +y (uniform in [-yaw_max_deg, yaw_max_deg]) composed with a random tilt of up to
 /// `tilt_max_deg`: [n, 3, 3].
 at::Tensor random_body_rotations(int64_t n, double yaw_max_deg, double tilt_max_deg);
+
+/// Limb mixing (AugmentOptions::limb_mix) in place: R [n, J, 3, 3] local rotations, data [N, J, 3, 3]; each of
+/// the four limbs of each sample is replaced, with probability p, by that limb of a random data frame.
+void mix_limbs(at::Tensor& R, const at::Tensor& data, double p);
 
 /// Draws a training batch: `data` [N, J, 3, 3] poses (with has_hands [N] bool), `rest_joints` [J, 3] of the body
 /// for the synthetic hands. Uses the global generator. All outputs float32 on `subset`'s device.
