@@ -46,7 +46,7 @@ PoseClip read_pose_clip(const std::string& path, const BodyModel& body, double t
     c.rotations = axis_angle_to_matrix(aa).to(torch::kFloat);
     c.trans = seq.trans.index_select(0, keep).to(torch::kFloat);
     c.fps = seq.fps / static_cast<double>(step);
-    c.has_hands = seq.source_layout != "smpl";
+    c.has_hands = seq.has_finger_poses;  // else training and evaluation draw natural hands
   } else {
     SF_THROW("{}: not a motion file (expected .bvh or AMASS .npz)", path);
   }

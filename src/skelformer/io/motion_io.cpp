@@ -53,6 +53,7 @@ MotionSequence read_amass_npz(const std::string& path) {
     check_shape(root, {"F", 3}, "root_orient", path);
     check_shape(body, {Dim("F", root.size(0)), 63}, "pose_body", path);
     auto hand = torch::zeros({root.size(0), 90}, torch::kDouble);
+    m.has_finger_poses = npz.count("pose_hand") > 0;
     if (npz.count("pose_hand")) {
       hand = npy_to_tensor(npz.at("pose_hand"), path + ":pose_hand", torch::kDouble);
       check_shape(hand, {Dim("F", root.size(0)), 90}, "pose_hand", path);
@@ -61,6 +62,7 @@ MotionSequence read_amass_npz(const std::string& path) {
   }
   SF_THROW_IF(raw.dim() != 2, "{}: poses must be [F, 156], got {}", path, shape_string(raw.sizes()));
   m.source_layout = raw.size(1) == 72 ? "smpl" : raw.size(1) == 165 ? "smplx" : "smplh";
+  if (m.source_layout == "smpl") m.has_finger_poses = false;
   m.poses = poses_to_smplh(raw, path + ":poses");
   m.poses_as_stored = raw.to(torch::kDouble);
   const int64_t F = m.poses.size(0);

@@ -34,6 +34,8 @@ struct MotionSequence {
   double fps = 0.0;            // mocap_framerate
   std::string gender = "neutral";
   std::string source_layout = "smplh";  // "smpl" | "smplh" | "smplx": the pose layout in the file
+  bool has_finger_poses = true;  // false when the file stores no finger rotations (SMPL rows, or split files
+                                 // without pose_hand): the fingers in `poses` are then zeros, not a capture
   // IK results extras (undefined when absent):
   at::Tensor betas_per_frame;  // [F, S]
   at::Tensor joints;           // [F, J, 3] metres, world frame

@@ -37,6 +37,7 @@ TEST(MotionIo, RoundTripsTheIkResultsContract) {
   EXPECT_TRUE(torch::allclose(back.joints, m.joints));
   EXPECT_DOUBLE_EQ(back.fps, 30.0);
   EXPECT_EQ(back.source_layout, "smplh");
+  EXPECT_TRUE(back.has_finger_poses);
   EXPECT_FALSE(back.keypoint_error.defined());
 }
 
@@ -78,6 +79,7 @@ TEST(MotionIo, ConvertsSmplAndSmplxLayouts) {
   write_npz(path, npz);
   auto m = read_amass_npz(path);
   EXPECT_EQ(m.source_layout, "smpl");
+  EXPECT_FALSE(m.has_finger_poses);
   EXPECT_TRUE(torch::equal(m.poses, h));
   EXPECT_TRUE(torch::equal(m.poses_as_stored, smpl));
   EXPECT_EQ(m.betas.sizes(), (std::vector<int64_t>{10}));
@@ -94,6 +96,7 @@ TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
   write_npz(path, npz);
   auto m = read_amass_npz(path);
   EXPECT_EQ(m.poses.sizes(), (std::vector<int64_t>{4, 156}));
+  EXPECT_FALSE(m.has_finger_poses);  // no pose_hand: the zero fingers are not a capture
   EXPECT_EQ(m.betas.size(0), 10);  // never padded or truncated here
   EXPECT_DOUBLE_EQ(m.fps, 60.0);
   // Without betas: none (S = 0), and none written back.
