@@ -170,6 +170,10 @@ TEST(Solve, RecoversAPlantedPoseAndTranslation) {
   EXPECT_TRUE(torch::allclose(r.vertices, gt.vertices, 1e-4, 1e-4));
   EXPECT_EQ(r.keypoint_error.sizes(), (std::vector<int64_t>{F}));
   EXPECT_LT(r.keypoint_error.max().item<double>(), 1e-4);  // the answer's keypoints sit on the exact input
+  auto so0 = so;
+  so0.pose_iterations = 0;  // keypoint_error without the refinement's keypoints
+  auto r0 = solver.solve(kp, conf, "wholebody65", so0);
+  EXPECT_LT(r0.keypoint_error.max().item<double>(), 1e-4);
   // Another layout maps by name (coco17 has the body keypoints only).
   auto map = layout_mapping(get_layout("wholebody65"), get_layout("coco17"));
   std::vector<int64_t> idx(map.begin(), map.end());

@@ -197,6 +197,7 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
   if (F == 0) {
     out.rotations = torch::zeros({0, J, 3, 3});
     out.trans = torch::zeros({0, 3});
+    out.keypoints = torch::zeros({0, K, 3});
     return out;
   }
   const auto su = make_setup(subset, betas_in, opt.joints);
@@ -221,7 +222,7 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
   }
   // One contiguous part of the frames per thread (core/batch_parallel.h), each in batches of opt.batch.
   const int64_t threads = std::max(1, at::get_num_threads());
-  std::vector<std::vector<at::Tensor>> part_R(threads), part_t(threads);
+  std::vector<std::vector<at::Tensor>> part_R(threads), part_t(threads), part_kp(threads);
   auto run = [&](int64_t part, int64_t begin, int64_t end) {
     torch::NoGradGuard thread_ng;  // grad mode is per thread
     for (int64_t s = begin; s < end; s += opt.batch) {
@@ -230,15 +231,18 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
                             out.prior, opt);
       part_R[part].push_back(r.R.cpu());
       part_t[part].push_back(r.t.cpu());
+      part_kp[part].push_back(r.keypoints.cpu());
     }
   };
   const bool split = device.is_cpu() && for_each_batch_part(F, 64, run) > 0;
   if (!split) run(0, 0, F);
-  std::vector<at::Tensor> out_R, out_t;
+  std::vector<at::Tensor> out_R, out_t, out_kp;
   for (int64_t p = 0; p < threads; ++p)
-    for (size_t i = 0; i < part_R[p].size(); ++i) out_R.push_back(part_R[p][i]), out_t.push_back(part_t[p][i]);
+    for (size_t i = 0; i < part_R[p].size(); ++i)
+      out_R.push_back(part_R[p][i]), out_t.push_back(part_t[p][i]), out_kp.push_back(part_kp[p][i]);
   out.rotations = torch::cat(out_R);
   out.trans = torch::cat(out_t);
+  out.keypoints = torch::cat(out_kp);
   return out;
 }
 

@@ -43,13 +43,14 @@ struct PoseRefineOptions {
 struct PoseRefine {
   at::Tensor rotations;  // [F, J, 3, 3] local
   at::Tensor trans;      // [F, 3] metres
+  at::Tensor keypoints;  // [F, K, 3] metres: the answer's keypoints (refined rotations, betas, trans)
   double noise_m = -1;   // estimated keypoint noise (per-axis sigma, m); -1 without adaptive_prior
   double prior = 0;      // the prior used
 };
 
 /// rotations [F, J, 3, 3] local (the start and the prior's reference), betas [S], keypoints [F, K, 3] metres
-/// in the subset's layout (any finite value where weight = 0), weight [F, K] >= 0 -> refined rotations and the
-/// translation that fits them (CPU float). The shape's Jacobian parts are computed once for the sequence.
+/// in the subset's layout (any finite value where weight = 0), weight [F, K] >= 0 -> refined rotations, the
+/// translation that fits them and the keypoints they give (CPU float). The shape's Jacobian parts are computed once for the sequence.
 PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& betas,
                        const at::Tensor& keypoints, const at::Tensor& weight, const PoseRefineOptions& options);
 

@@ -49,6 +49,9 @@ TEST(RefinePose, ConvergesOntoExactKeypointsFromAPerturbedPose) {
   const double before = residual(start, s.trans);
   EXPECT_GT(before, 0.05);
   EXPECT_LT(residual(r.rotations, r.trans), 5e-3) << "before: " << before;
+  // The keypoints it returns are those of its answer.
+  ASSERT_EQ(r.keypoints.sizes(), s.keypoints.sizes());
+  EXPECT_LT((r.keypoints - keypoints_of(r.rotations, s.betas, r.trans)).abs().max().item<double>(), 1e-4);
   // The observed part of the pose comes back: the mean rotation error of the body joints falls. (What the
   // keypoints do not observe, e.g. the split of a twist between two joints, stays where it started.)
   auto err = [&](const at::Tensor& R) {

@@ -126,6 +126,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   }
   r.rotations.select(1, 0).copy_(root.root);
   r.trans = root.trans;
+  at::Tensor answer_kp;  // [F, K, 3] the answer's keypoints, for keypoint_error
   if (opt.pose_iterations > 0) {
     PoseRefineOptions pr;
     pr.iterations = opt.pose_iterations;
@@ -136,19 +137,21 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     r.rotations = refined.rotations;
     r.trans = refined.trans;
     r.noise_m = refined.noise_m;
+    answer_kp = refined.keypoints;
+  } else {
+    std::vector<at::Tensor> parts;
+    for (int64_t s = 0; s < F; s += opt.batch) {
+      const int64_t e = std::min(F, s + opt.batch);
+      auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
+      parts.push_back(subset_.forward(r.rotations.slice(0, s, e).to(device_), b).keypoints.cpu() +
+                      r.trans.slice(0, s, e).unsqueeze(1));
+    }
+    answer_kp = F > 0 ? torch::cat(parts) : torch::zeros({0, kp.size(1), 3});
   }
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
   // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
-  std::vector<at::Tensor> errs;
-  for (int64_t s = 0; s < F; s += opt.batch) {
-    const int64_t e = std::min(F, s + opt.batch);
-    auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
-    auto pred = subset_.forward(r.rotations.slice(0, s, e).to(device_), b).keypoints.cpu() +
-                r.trans.slice(0, s, e).unsqueeze(1);
-    auto v = vis.slice(0, s, e).to(torch::kFloat);
-    errs.push_back(((pred - kp.slice(0, s, e)).norm(2, -1) * v).sum(1) / v.sum(1));
-  }
-  r.keypoint_error = F > 0 ? torch::cat(errs) : torch::zeros({0});
+  auto v = vis.to(torch::kFloat);
+  r.keypoint_error = ((answer_kp - kp).norm(2, -1) * v).sum(1) / v.sum(1);  // NaN where nothing is visible
 
   torch::NoGradGuard ng;
   ForwardOptions fo;
