@@ -1,6 +1,8 @@
 // skelformer solve: 3D keypoints npz -> SMPL+H poses / betas / translation (IK results npz or JSON).
 #include <torch/torch.h>
 
+#include <chrono>
+
 #include <nlohmann/json.hpp>
 
 #include "command.h"
@@ -75,6 +77,7 @@ int run_solve(const std::vector<std::string>& args) {
   SF_THROW_IF(device != "cpu" && device != "cuda", "--device must be cpu or cuda");
   SF_THROW_IF(device == "cuda" && !torch::cuda::is_available(), "--device cuda: this LibTorch has no CUDA device");
 
+  const auto t_start = std::chrono::steady_clock::now();
   auto k = read_keypoints3d_npz(in);
   const std::string wpath = resolve_weights_path(weights, SKELFORMER_SOURCE_DIR);
   auto body = load_body_model(body_name);
@@ -94,7 +97,14 @@ int run_solve(const std::vector<std::string>& args) {
   so.refine_hands = refine_hands;
   log_info(fmt::format("solve: {} frames of '{}' with {} (mirror test {})", k.frames, k.layout, wpath,
                        so.mirror_test ? "on" : "off"));
+  const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   auto r = solver.solve(kp, conf, k.layout, so);
+  {
+    std::string t = fmt::format("loading {:.2f} s", load_s);
+    double solve_s = 0;
+    for (const auto& [stage, sec] : r.stage_seconds) t += fmt::format(", {} {:.2f} s", stage, sec), solve_s += sec;
+    log_info(fmt::format("solve: {} ({:.0f} frames/s after loading)", t, k.frames / std::max(1e-9, solve_s)));
+  }
   {
     auto err = r.keypoint_error.masked_select(torch::isfinite(r.keypoint_error));
     if (err.numel() > 0) {

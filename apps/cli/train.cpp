@@ -19,8 +19,8 @@ void print_eval(const std::string& label, const EvalMetrics& m) {
   std::printf("%-16s frames %lld  clips %lld  MPJPE %.1f mm  MPVPE %.1f mm  rotation error %.2f deg (body joints %.2f)\n",
               label.c_str(), static_cast<long long>(m.frames), static_cast<long long>(m.clips), m.mpjpe_mm,
               m.mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
-  std::printf("%-16s MPVPE breakdown: pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n", "",
-              m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
+  std::printf("%-16s MPVPE breakdown: body vertices %.1f mm; pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n",
+              "", m.mpvpe_body_mm, m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
   if (m.noise_estimate_mm >= 0)
     std::printf("%-16s keypoint noise estimated by the pose refinement: %.1f mm per axis (mean over clips)\n", "",
                 m.noise_estimate_mm);
@@ -61,6 +61,15 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--limb-mix", t.augment.limb_mix,
                  "per limb and data sample, the probability that the limb comes from another data frame")
       ->capture_default_str();
+  app.add_option("--part-drop", t.augment.part_drop,
+                 "per sample, the probability that both hands, one hand, both feet or one side are missing")
+      ->capture_default_str();
+  app.add_option("--data-weights", pd.source_weights,
+                 "sampling weight of each --data path, in order (default: proportional to its frames)")
+      ->delimiter(',');
+  app.add_option("--max-fit-loss", pd.max_fit_loss, "drop clips whose stated fit_loss is larger")->capture_default_str();
+  app.add_option("--max-joint-speed", pd.max_joint_speed, "drop frames where a body joint turns faster (rad/s)")
+      ->capture_default_str();
   app.add_option("--occlusion-max", t.augment.occlusion_max, "max per-sample occlusion rate")->capture_default_str();
   app.add_option("--noise-max", t.augment.noise_max_m, "max per-sample noise sigma (m)")->capture_default_str();
   app.add_option("--outliers", t.augment.outlier_prob, "per-keypoint outlier probability")->capture_default_str();
@@ -70,7 +79,9 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--validate-every", t.validate_every, "iterations between validations")->capture_default_str();
   app.add_option("--checkpoint-every", t.checkpoint_every, "iterations between checkpoints")->capture_default_str();
   app.add_option("--validation-frames", t.validation_frames, "held-out frames per validation")->capture_default_str();
-  app.add_option("--validation-clips", val_clips, "comma-separated clip names to hold out (default: CMU list)");
+  app.add_option("--validation-clips", val_clips,
+                 "comma-separated clip names or patterns ('*_d03_*') to hold out (default: CMU list and three AIST++ "
+                 "dancers)");
   app.add_option("--fps", pd.target_fps, "subsample clips to about this frame rate")->capture_default_str();
   app.add_option("--seed", t.seed, "random seed")->capture_default_str();
   app.add_option("--device", t.device, "auto | cpu | cuda")->capture_default_str();
@@ -93,6 +104,9 @@ int run_train(const std::vector<std::string>& args) {
   app.add_flag("--eval-recorded-hands", eval_recorded_hands,
                "keep the clips' own hands (rest for BVH) instead of random natural hands where a clip has no finger capture");
   app.add_flag("--eval-mirror-only", eval_mirror_only, "evaluate with the mirror test only");
+  std::string eval_hide;
+  app.add_option("--eval-hide", eval_hide, "a body part missing in every evaluation frame (hands, left_hand, feet, "
+                 "left_side, ...), as in BODY_25-type input");
   app.add_option("--eval-frames", eval_frames, "max frames per held-out clip (0 = all)")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
   SF_THROW_IF(data.empty(), "train: give --data (AMASS npz / BVH files or folders)");
@@ -122,20 +136,31 @@ int run_train(const std::vector<std::string>& args) {
     eo.solve.pose_prior = eval_pose_prior;
     eo.solve.refine_hands = eval_refine_hands;
     eo.recorded_hands = eval_recorded_hands;
-    std::printf("evaluation of %s on %zu held-out clips, occlusion %.0f %%, noise sigma %.0f mm, %s hands\n",
-                evaluate.c_str(), poses.validation.size(), 100 * occlusion, 1000 * noise,
-                eval_recorded_hands ? "recorded" : "random natural");
-    eo.solve.mirror_test = true;
-    print_eval("mirror test", evaluate_solver(solver, poses.validation, eo));
-    if (eval_mirror_only) return 0;
-    eo.solve.mirror_test = false;
-    print_eval("no mirror test", evaluate_solver(solver, poses.validation, eo));
+    eo.hide_part = eval_hide;
+    // Each source's held-out clips on their own (CMU and AIST++ are reported apart).
+    for (size_t si = 0; si < poses.sources.size(); ++si) {
+      std::vector<PoseClip> clips;
+      for (const auto& c : poses.validation)
+        if (c.source == static_cast<int>(si)) clips.push_back(c);
+      if (clips.empty()) continue;
+      std::printf("evaluation of %s on %zu held-out clips of '%s', occlusion %.0f %%, noise sigma %.0f mm, %s hands%s\n",
+                  evaluate.c_str(), clips.size(), poses.sources[si].name.c_str(), 100 * occlusion, 1000 * noise,
+                  eval_recorded_hands ? "recorded" : "random natural",
+                  eval_hide.empty() ? "" : fmt::format(", {} missing", eval_hide).c_str());
+      eo.solve.mirror_test = true;
+      print_eval("mirror test", evaluate_solver(solver, clips, eo));
+      if (eval_mirror_only) continue;
+      eo.solve.mirror_test = false;
+      print_eval("no mirror test", evaluate_solver(solver, clips, eo));
+    }
     return 0;
   }
   SF_THROW_IF(out.empty(), "train: give --out FOLDER for the checkpoints");
   t.out_dir = out;
   auto mo = load_skelformer_options(config);
-  t.info = fmt::format("preset={} data={} clips={} frames={} batch={} seed={}", mo.preset, data.front(),
+  std::string data_list;
+  for (const auto& d : data) data_list += (data_list.empty() ? "" : ",") + d;
+  t.info = fmt::format("preset={} data={} clips={} frames={} batch={} seed={}", mo.preset, data_list,
                        poses.train_clips.size(), poses.train.size(0), t.batch, t.seed);
   auto s = train_skelformer(mo, t, body, poses);
   std::printf("trained %lld iterations in %.0f s (%.0f samples/s); loss %.4f -> %.4f\n",

@@ -6,6 +6,8 @@
 
 #include <torch/torch.h>
 
+#include <eigen3/Eigen/Core>
+
 #include <chrono>
 #include <mutex>
 
@@ -38,8 +40,19 @@ std::vector<float> dense_rows(const std::vector<std::vector<std::pair<int, doubl
   return out;
 }
 
+// Eigen's matrix products run on OpenMP threads in this build, and a parallel product sums in an order that
+// depends on the thread count and the machine's load: the generated shape space then differed in its last bits
+// between two generations. The generator runs its products on one thread, so the body is the same bits on every
+// machine and every run (the cache file and the weights' fingerprint rely on it).
+struct SingleThreadedEigen {
+  int saved = Eigen::nbThreads();
+  SingleThreadedEigen() { Eigen::setNbThreads(1); }
+  ~SingleThreadedEigen() { Eigen::setNbThreads(saved); }
+};
+
 Generated generate() {
   const auto t0 = std::chrono::steady_clock::now();
+  SingleThreadedEigen single_threaded;
   Generated g;
   const Skeleton tmpl = template_skeleton();
   const Surface surf = make_surface(tmpl);

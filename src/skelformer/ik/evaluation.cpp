@@ -8,6 +8,7 @@
 #include "skelformer/core/log.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/pose_prior.h"
+#include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
 
@@ -20,6 +21,15 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
                   .squeeze(0).to(torch::kCPU, torch::kFloat);
   torch::manual_seed(opt.seed);
   EvalMetrics m;
+  // Keypoints missing in every frame (hide_part), and the body vertices (largest skinning weight on joints 0-21).
+  const auto& kp_names = body.keypoint_regressors.at(layout).names;
+  auto shown = torch::ones({static_cast<int64_t>(kp_names.size())}, torch::kBool);
+  if (!opt.hide_part.empty())
+    for (int k : body_part_keypoints(kp_names, opt.hide_part)) shown[k] = false;
+  auto body_vertex = std::get<1>(body.weights.max(1)).lt(22).cpu();
+  auto body_vertex_f = body_vertex.to(torch::kDouble);
+  const double n_body_vertices = body_vertex_f.sum().item<double>();
+  double svb = 0;
   double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0, sn = 0;
   int64_t noise_clips = 0;
   at::Tensor per_joint, per_joint_mean_pose;
@@ -44,7 +54,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
       auto kp = regress_keypoints(body, layout, out.vertices).cpu();
       gt_j.push_back(out.joints.cpu());
       gt_v.push_back(out.vertices.cpu());
-      auto vis = torch::rand({e - s, kp.size(1)}) >= opt.occlusion;
+      auto vis = (torch::rand({e - s, kp.size(1)}) >= opt.occlusion).logical_and(shown.unsqueeze(0));
       auto noisy = kp + torch::randn_like(kp) * opt.noise_m;
       inputs.push_back(torch::where(vis.unsqueeze(-1), noisy, torch::full({}, NAN)));
       confs.push_back(vis.to(torch::kFloat));
@@ -54,7 +64,9 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     auto r = solver.solve(torch::cat(inputs), torch::cat(confs), layout, so);
     auto GJ = torch::cat(gt_j), GV = torch::cat(gt_v);
     sj += (r.joints - GJ).norm(2, -1).mean(1).sum().item<double>();
-    sv += (r.vertices - GV).norm(2, -1).mean(1).sum().item<double>();
+    auto vertex_error = (r.vertices - GV).norm(2, -1).to(torch::kDouble);  // [F, V]
+    sv += vertex_error.mean(1).sum().item<double>();
+    svb += (vertex_error * body_vertex_f).sum().item<double>() / n_body_vertices;
     auto g = geodesic_distance(r.rotations, R);
     sr += g.mean(1).sum().item<double>();
     sb += g.slice(1, 0, 22).mean(1).sum().item<double>();
@@ -82,6 +94,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   if (m.frames > 0) {
     m.mpjpe_mm = 1000.0 * sj / m.frames;
     m.mpvpe_mm = 1000.0 * sv / m.frames;
+    m.mpvpe_body_mm = 1000.0 * svb / m.frames;
     m.mpvpe_pose_only_mm = 1000.0 * sv_pose / m.frames;
     m.mpvpe_shape_only_mm = 1000.0 * sv_shape / m.frames;
     m.trans_error_mm = 1000.0 * st / m.frames;

@@ -8,10 +8,13 @@
 // the 52 local rotations (and of the 22 body joints alone; per joint next to the error of a constant mean-pose
 // answer). Breakdown of the MPVPE: the predicted rotations with the true shape and translation (pose only), the
 // predicted shape with the true rotations and translation (shape only), and the mean distance of the recovered
-// root translation from the true one.
+// root translation from the true one. `hide_part` (keypoints/layout.h's body_part_names(), e.g. "hands") makes
+// that part missing in every frame, as in a BODY_25-type input; the body MPVPE, over the vertices whose largest
+// skinning weight is on a body joint (0-21, so without the fingers), compares such input with the full layout.
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "skelformer/ik/pose_data.h"
@@ -29,10 +32,12 @@ struct EvalOptions {
   // (random_hand_poses), true keeps the clip's own hands (the rest pose for retargeted BVH), as an AMASS
   // evaluation keeps the constant hands of its captures without finger markers.
   bool recorded_hands = false;
+  std::string hide_part;  // "" or a body part missing in every frame (e.g. "hands")
 };
 
 struct EvalMetrics {
   double mpjpe_mm = 0, mpvpe_mm = 0, rotation_error_deg = 0, body_rotation_error_deg = 0;
+  double mpvpe_body_mm = 0;  // MPVPE over the body vertices (largest skinning weight on joints 0-21)
   double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
   double noise_estimate_mm = -1;  // mean over clips of solve's keypoint noise estimate (-1: not estimated)
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint

@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <chrono>
+
 #include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
@@ -98,6 +100,12 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   if (empty > 0) log_warn(fmt::format("solve: {} of {} frames have no visible keypoint (their pose is the mean pose)",
                                       empty, F));
 
+  auto clock = std::chrono::steady_clock::now();
+  auto lap = [&](const char* stage) {
+    const auto now = std::chrono::steady_clock::now();
+    r.stage_seconds.emplace_back(stage, std::chrono::duration<double>(now - clock).count());
+    clock = now;
+  };
   std::vector<at::Tensor> rots, betas;
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch);
@@ -115,6 +123,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   rf.rotate = opt.refine_root;
   rf.reweightings = opt.trans_iterations;
   rf.batch = opt.batch;
+  lap("network");
   auto root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
   if (opt.fit_shape) {
     r.rotations.select(1, 0).copy_(root.root);
@@ -126,6 +135,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   }
   r.rotations.select(1, 0).copy_(root.root);
   r.trans = root.trans;
+  lap("root and shape fits");
   at::Tensor answer_kp;  // [F, K, 3] the answer's keypoints, for keypoint_error
   if (opt.pose_iterations > 0) {
     PoseRefineOptions pr;
@@ -148,6 +158,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     }
     answer_kp = F > 0 ? torch::cat(parts) : torch::zeros({0, kp.size(1), 3});
   }
+  lap("pose refinement");
   r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
   // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
   auto v = vis.to(torch::kFloat);
@@ -166,6 +177,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   }
   r.joints = torch::cat(joints);
   if (opt.vertices) r.vertices = torch::cat(verts);
+  lap("output");
   return r;
 }
 

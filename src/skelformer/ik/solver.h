@@ -19,6 +19,8 @@
 #include <ATen/Tensor.h>
 
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/ik/body_subset.h"
@@ -53,6 +55,8 @@ struct SolveResult {
   at::Tensor visible_count;    // [F] int64 visible keypoints per frame
   double noise_m = -1;         // keypoint noise estimated by the pose refinement (per-axis sigma, m); -1 if none
   at::Tensor keypoint_error;   // [F] mean distance (m) of the answer's keypoints from the visible input ones (NaN: none)
+  // Wall seconds per stage, in order: "network", "root and shape fits", "pose refinement", "output".
+  std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
 /// The network with or without the mirror test (paper Sec. 4.3): keypoints [B, K, 3] in the weights' layout,

@@ -115,14 +115,17 @@ ValidationMetrics validate(SkelFormer& model, const BodySubset& subset, const Tr
   return m;
 }
 
-// The held-out batch: evenly subsampled frames, fixed hands and per-clip betas, the paper's corruption.
-TrainingBatch make_validation_set(const PoseData& data, const BodySubset& subset, const at::Tensor& rest,
+// The held-out batch of one source (all sources when `source` < 0): evenly subsampled frames, fixed hands and
+// per-clip betas, the paper's corruption.
+TrainingBatch make_validation_set(const PoseData& data, int source, const BodySubset& subset, const at::Tensor& rest,
                                   int64_t num_betas, int64_t max_frames, at::Device device) {
   torch::manual_seed(20240613);
   std::vector<at::Tensor> rots, betas;
   for (const auto& c : data.validation) {
+    auto b = torch::randn({1, num_betas}).expand({c.rotations.size(0), num_betas});  // drawn for every clip
+    if (source >= 0 && c.source != source) continue;
     rots.push_back(c.rotations);
-    betas.push_back(torch::randn({1, num_betas}).expand({c.rotations.size(0), num_betas}));
+    betas.push_back(b);
   }
   auto R = torch::cat(rots), B = torch::cat(betas);
   if (max_frames > 0 && R.size(0) > max_frames) {
@@ -259,9 +262,25 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     a.load_from(last_optim);
     optimizer.load(a);
   }
-  TrainingBatch val;
-  const bool have_val = !data.validation.empty();
-  if (have_val) val = make_validation_set(data, subset, rest, mo.num_betas, opt.validation_frames, device);
+  // One validation set per source with held-out clips (each of validation_frames frames); the best model is the
+  // one with the lowest mean MPVPE over them, so a large source does not outvote a small one.
+  std::vector<TrainingBatch> vals;
+  std::vector<std::string> val_names;
+  if (data.sources.empty()) {
+    if (!data.validation.empty())
+      vals.push_back(make_validation_set(data, -1, subset, rest, mo.num_betas, opt.validation_frames, device)),
+          val_names.push_back("held-out");
+  } else {
+    for (size_t s = 0; s < data.sources.size(); ++s) {
+      if (data.sources[s].held_out_clips == 0) continue;
+      vals.push_back(make_validation_set(data, static_cast<int>(s), subset, rest, mo.num_betas,
+                                         opt.validation_frames, device));
+      val_names.push_back(data.sources[s].name);
+    }
+  }
+  const bool have_val = !vals.empty();
+  const at::Tensor part_masks =
+      opt.augment.part_drop > 0 ? part_drop_masks(body.keypoint_regressors.at(opt.layout).names) : at::Tensor();
 
   auto save = [&](int64_t it) {
     meta.info = opt.info + fmt::format(" iterations={}", it);
@@ -288,8 +307,7 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     torch::manual_seed(opt.seed * 1000003ull + static_cast<uint64_t>(it));
     const double lr = learning_rate(opt, it);
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamWOptions&>(g.options()).lr(lr);
-    auto batch = make_training_batch(data.train, data.train_has_hands, opt.batch, subset, rest, mo.num_betas,
-                                     opt.augment, device);
+    auto batch = make_training_batch(data, opt.batch, subset, rest, mo.num_betas, opt.augment, device, part_masks);
     optimizer.zero_grad();
     auto l = loss_and_backward(model, subset, batch, opt.loss);
     optimizer.step();
@@ -307,12 +325,24 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const bool out_of_time = opt.time_limit_s > 0 && wall > opt.time_limit_s;
     if (have_val && ((it + 1) % opt.validate_every == 0 || last_it || out_of_time)) {
-      auto m = validate(model, subset, val, 512);
+      ValidationMetrics m;
+      for (size_t v = 0; v < vals.size(); ++v) {
+        auto mv = validate(model, subset, vals[v], 512);
+        if (vals.size() > 1)
+          log_info(fmt::format("validation at {} on '{}': MPJPE {:.1f} mm, MPVPE {:.1f} mm, rotation error {:.2f} deg "
+                               "(body {:.2f})",
+                               it + 1, val_names[v], mv.mpjpe_mm, mv.mpvpe_mm, mv.rotation_error_deg,
+                               mv.body_rotation_error_deg));
+        const double n = static_cast<double>(vals.size());
+        m.mpjpe_mm += mv.mpjpe_mm / n, m.mpvpe_mm += mv.mpvpe_mm / n;
+        m.rotation_error_deg += mv.rotation_error_deg / n, m.body_rotation_error_deg += mv.body_rotation_error_deg / n;
+        m.frames += mv.frames;
+      }
       const bool better = m.mpvpe_mm < best.mpvpe_mm;
-      log_info(fmt::format("validation at {}: MPJPE {:.1f} mm, MPVPE {:.1f} mm (loss vertices), rotation error "
+      log_info(fmt::format("validation at {}{}: MPJPE {:.1f} mm, MPVPE {:.1f} mm (loss vertices), rotation error "
                            "{:.2f} deg (body {:.2f}){}",
-                           it + 1, m.mpjpe_mm, m.mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg,
-                           better ? "  [best]" : ""));
+                           it + 1, vals.size() > 1 ? " (mean over sources)" : "", m.mpjpe_mm, m.mpvpe_mm,
+                           m.rotation_error_deg, m.body_rotation_error_deg, better ? "  [best]" : ""));
       if (better) {
         best = m, best_it = it + 1;
         meta.info = opt.info + fmt::format(" iterations={}", it + 1);

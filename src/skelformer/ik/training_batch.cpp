@@ -7,6 +7,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/pose_prior.h"
+#include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
 namespace {
@@ -25,6 +26,20 @@ void corrupt(TrainingBatch& b, const at::Tensor& occlusion_rate, const at::Tenso
     x = x + is_out * dir * len;
   }
   b.input = x;
+}
+
+// Hides one part per sample with probability p: the event (a row of `masks`, see part_drop_masks) is both hands,
+// one hand, both feet or one side with equal odds, the side of a one-sided event fair.
+void drop_parts(TrainingBatch& b, const at::Tensor& masks, double p) {
+  if (p <= 0) return;
+  SF_THROW_IF(!masks.defined() || masks.dim() != 2 || masks.size(0) != 6 || masks.size(1) != b.visible.size(1),
+              "training batch: part_drop needs [6, K={}] part masks", b.visible.size(1));
+  const int64_t B = b.visible.size(0);
+  auto odds = torch::tensor({0.25, 0.125, 0.125, 0.25, 0.125, 0.125}, torch::kDouble);
+  auto event = torch::multinomial(odds, B, /*replacement=*/true).to(b.visible.device());
+  auto hide = masks.to(b.visible.device()).index_select(0, event);  // [B, K]
+  auto take = (torch::rand({B, 1}) < p).to(b.visible.device());
+  b.visible = b.visible.logical_and(hide.logical_and(take).logical_not());
 }
 
 void fill_ground_truth(TrainingBatch& b, const BodySubset& subset) {
@@ -47,6 +62,7 @@ void AugmentOptions::validate() const {
   SF_THROW_IF(shape_std < 0, "augment: shape_std must be >= 0");
   SF_THROW_IF(synthetic_fraction < 0 || synthetic_fraction > 1, "augment: synthetic_fraction must be in [0, 1]");
   SF_THROW_IF(!(limb_mix >= 0 && limb_mix <= 1), "augment: limb_mix must be in [0, 1], got {}", limb_mix);
+  SF_THROW_IF(!(part_drop >= 0 && part_drop <= 1), "augment: part_drop must be in [0, 1], got {}", part_drop);
 }
 
 at::Tensor random_body_rotations(int64_t n, double yaw_max_deg, double tilt_max_deg) {
@@ -74,16 +90,27 @@ void mix_limbs(at::Tensor& R, const at::Tensor& data, double p) {
   }
 }
 
-TrainingBatch make_training_batch(const at::Tensor& data, const at::Tensor& has_hands, int64_t batch,
-                                  const BodySubset& subset, const at::Tensor& rest_joints, int64_t num_betas,
-                                  const AugmentOptions& aug, at::Device device) {
+at::Tensor part_drop_masks(const std::vector<std::string>& names) {
+  const int64_t K = static_cast<int64_t>(names.size());
+  auto masks = torch::zeros({6, K}, torch::kBool);
+  const char* events[] = {"hands", "left_hand", "right_hand", "feet", "left_side", "right_side"};
+  for (int64_t e = 0; e < 6; ++e)
+    for (int k : body_part_keypoints(names, events[e])) masks[e][k] = true;
+  return masks;
+}
+
+TrainingBatch make_training_batch(const PoseData& pose_data, int64_t batch, const BodySubset& subset,
+                                  const at::Tensor& rest_joints, int64_t num_betas, const AugmentOptions& aug,
+                                  at::Device device, const at::Tensor& part_masks) {
+  const auto& data = pose_data.train;
+  const auto& has_hands = pose_data.train_has_hands;
   const int64_t n_syn = data.defined() && data.size(0) > 0
                             ? static_cast<int64_t>(std::llround(batch * aug.synthetic_fraction))
                             : batch;
   const int64_t n_data = batch - n_syn;
   std::vector<at::Tensor> parts;
   if (n_data > 0) {
-    auto idx = torch::randint(data.size(0), {n_data}, torch::kLong);
+    auto idx = draw_training_frames(pose_data, n_data);
     auto R = data.index_select(0, idx).clone();
     mix_limbs(R, data, aug.limb_mix);
     auto no_hands = has_hands.index_select(0, idx).logical_not().view({n_data, 1, 1, 1});
@@ -106,11 +133,12 @@ TrainingBatch make_training_batch(const at::Tensor& data, const at::Tensor& has_
   auto occ = (torch::rand({batch}) * aug.occlusion_max).to(device);
   auto sigma = (torch::rand({batch}) * aug.noise_max_m).to(device);
   corrupt(b, occ, sigma, aug.outlier_prob, aug.outlier_max_m);
+  drop_parts(b, part_masks, aug.part_drop);
   return b;
 }
 
 TrainingBatch make_eval_batch(const at::Tensor& rotations, const at::Tensor& betas, const BodySubset& subset,
-                              double occlusion, double noise_m) {
+                              double occlusion, double noise_m, const at::Tensor& hidden) {
   TrainingBatch b;
   b.rotations = rotations;
   b.betas = betas;
@@ -118,6 +146,7 @@ TrainingBatch make_eval_batch(const at::Tensor& rotations, const at::Tensor& bet
   const int64_t B = rotations.size(0);
   auto o = rotations.options();
   corrupt(b, torch::full({B}, occlusion, o), torch::full({B}, noise_m, o), 0.0, 0.3);
+  if (hidden.defined()) b.visible = b.visible.logical_and(hidden.to(b.visible.device()).logical_not().unsqueeze(0));
   return b;
 }
 

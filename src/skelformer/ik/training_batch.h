@@ -1,11 +1,15 @@
 // Building one training (or validation) batch (paper Sec. 3.4-3.5): poses from the data and the synthetic source,
 // limbs mixed between data frames (optional), natural hands where the data has none, a random body rotation, random shapes, ground-truth keypoints from the
-// body's regressor after FK, then the input corruptions (occlusion, Gaussian noise, outliers).
+// body's regressor after FK, then the input corruptions (occlusion, Gaussian noise, outliers, missing body parts).
 #pragma once
 
 #include <ATen/Tensor.h>
 
+#include <string>
+#include <vector>
+
 #include "skelformer/ik/body_subset.h"
+#include "skelformer/ik/pose_data.h"
 
 namespace skelformer {
 
@@ -22,6 +26,10 @@ struct AugmentOptions {
   // hip to the toes), with this probability the limb's local rotations come from another random data frame.
   // New combinations of real limb postures; the data has 25 k frames, which the network starts to memorise.
   double limb_mix = 0.0;
+  // Part-level dropout: per sample, with this probability one body part's keypoints are all missing: both hands
+  // (1/4 of the events), one hand (1/4), both feet (1/4) or one whole side (1/4), so that input without hands
+  // (BODY_25-type files) or a view that loses a limb still gives a sensible body.
+  double part_drop = 0.0;
   void validate() const;
 };
 
@@ -44,15 +52,21 @@ at::Tensor random_body_rotations(int64_t n, double yaw_max_deg, double tilt_max_
 /// the four limbs of each sample is replaced, with probability p, by that limb of a random data frame.
 void mix_limbs(at::Tensor& R, const at::Tensor& data, double p);
 
-/// Draws a training batch: `data` [N, J, 3, 3] poses (with has_hands [N] bool), `rest_joints` [J, 3] of the body
-/// for the synthetic hands. Uses the global generator. All outputs float32 on `subset`'s device.
-TrainingBatch make_training_batch(const at::Tensor& data, const at::Tensor& has_hands, int64_t batch,
-                                  const BodySubset& subset, const at::Tensor& rest_joints, int64_t num_betas,
-                                  const AugmentOptions& aug, at::Device device);
+/// [6, K] bool: the keypoints (of a layout with these names) that each part-drop event hides, in the order both
+/// hands, left hand, right hand, both feet, left side, right side (keypoints/layout.h's body_part_keypoints).
+at::Tensor part_drop_masks(const std::vector<std::string>& keypoint_names);
+
+/// Draws a training batch: poses from `data` (draw_training_frames: by source weight), `rest_joints` [J, 3] of the
+/// body for the synthetic hands, `part_masks` from part_drop_masks (may be undefined when aug.part_drop is 0).
+/// Uses the global generator. All outputs float32 on `subset`'s device.
+TrainingBatch make_training_batch(const PoseData& data, int64_t batch, const BodySubset& subset,
+                                  const at::Tensor& rest_joints, int64_t num_betas, const AugmentOptions& aug,
+                                  at::Device device, const at::Tensor& part_masks = {});
 
 /// Ground truth + corruption for given poses (no sampling, no body rotation, no synthetic mixing): rotations
-/// [B, J, 3, 3], betas [B, S]; fixed occlusion rate and noise sigma (the paper's protocol: 0.2, 0.02 m).
+/// [B, J, 3, 3], betas [B, S]; fixed occlusion rate and noise sigma (the paper's protocol: 0.2, 0.02 m);
+/// `hidden` [K] bool (optional): keypoints missing in every sample (e.g. the hands of a BODY_25-type input).
 TrainingBatch make_eval_batch(const at::Tensor& rotations, const at::Tensor& betas, const BodySubset& subset,
-                              double occlusion, double noise_m);
+                              double occlusion, double noise_m, const at::Tensor& hidden = {});
 
 }  // namespace skelformer

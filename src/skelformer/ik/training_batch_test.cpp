@@ -1,4 +1,4 @@
-// Tests of the training batch's pose sampling: limb mixing between data frames.
+// Tests of the training batch: limb mixing between data frames, sampling by source weight, part-level dropout.
 #include "skelformer/ik/training_batch.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +8,8 @@
 
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
+#include "skelformer/ik/fit_test_support.h"
+#include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
 namespace {
@@ -59,6 +61,55 @@ TEST(LimbMix, OptionIsValidated) {
   EXPECT_THROW(a.validate(), Error);
   a.limb_mix = 0.3;
   EXPECT_NO_THROW(a.validate());
+}
+
+TEST(PoseSampling, DrawsEachSourceByItsWeightAndStaysInItsRange) {
+  torch::manual_seed(3);
+  PoseData d;
+  d.train = torch::zeros({100, 52, 3, 3});
+  d.sources.resize(2);
+  d.sources[0].begin = 0, d.sources[0].end = 90, d.sources[0].weight = 0.2;
+  d.sources[1].begin = 90, d.sources[1].end = 100, d.sources[1].weight = 0.8;
+  auto idx = draw_training_frames(d, 20000);
+  ASSERT_EQ(idx.size(0), 20000);
+  EXPECT_GE(idx.min().item<int64_t>(), 0);
+  EXPECT_LT(idx.max().item<int64_t>(), 100);
+  EXPECT_NEAR((idx >= 90).to(torch::kDouble).mean().item<double>(), 0.8, 0.015);  // not 0.1, the frame share
+  // Within a source the frames are uniform: every frame of the small source is drawn.
+  EXPECT_EQ(std::get<0>(at::_unique(idx.masked_select(idx >= 90))).numel(), 10);
+  // Without sources: uniform over the frames.
+  d.sources.clear();
+  EXPECT_NEAR((draw_training_frames(d, 20000) >= 90).to(torch::kDouble).mean().item<double>(), 0.1, 0.01);
+}
+
+TEST(PartDrop, HidesOneWholePartPerSampleAndNothingElse) {
+  const auto& names = fit_test::body().keypoint_regressors.at("wholebody65").names;
+  auto masks = part_drop_masks(names);
+  ASSERT_EQ(masks.sizes(), (std::vector<int64_t>{6, 65}));
+  EXPECT_EQ(masks[0].sum().item<int64_t>(), 42);  // both hands
+  EXPECT_EQ(masks[3].sum().item<int64_t>(), 6);   // both feet
+  EXPECT_TRUE(torch::equal(masks[1].logical_or(masks[2]), masks[0]));
+  PoseData d;
+  torch::manual_seed(5);
+  d.train = random_body_poses(64, torch::zeros({52, 3}));
+  d.train_has_hands = torch::ones({64}, torch::kBool);
+  AugmentOptions a;
+  a.occlusion_max = 0, a.outlier_prob = 0, a.synthetic_fraction = 0;
+  a.part_drop = 1.0;
+  auto rest = rest_joints(fit_test::body(), torch::zeros({1, 16})).squeeze(0).to(torch::kFloat);
+  auto b = make_training_batch(d, 400, fit_test::subset(), rest, 16, a, at::kCPU, masks);
+  // Every sample misses exactly one event's keypoints.
+  auto hidden = b.visible.logical_not();                                                   // [B, K]
+  auto same = (hidden.unsqueeze(1) == masks.unsqueeze(0)).all(2);                          // [B, 6]
+  EXPECT_TRUE(same.any(1).all().item<bool>());
+  auto share = same.to(torch::kDouble).mean(0);  // both hands 1/4, each hand 1/8, feet 1/4, each side 1/8
+  const double expect[] = {0.25, 0.125, 0.125, 0.25, 0.125, 0.125};
+  for (int e = 0; e < 6; ++e) EXPECT_NEAR(share[e].item<double>(), expect[e], 0.06) << "event " << e;
+  a.part_drop = 0.0;
+  auto full = make_training_batch(d, 50, fit_test::subset(), rest, 16, a, at::kCPU, masks);
+  EXPECT_TRUE(full.visible.all().item<bool>());
+  a.part_drop = 0.5;
+  EXPECT_THROW(make_training_batch(d, 8, fit_test::subset(), rest, 16, a, at::kCPU, masks.slice(1, 0, 60)), Error);
 }
 
 }  // namespace

@@ -1,10 +1,7 @@
 # sf_io: every file format (calibration, 2D/3D keypoints, body-model npz, AMASS npz, BVH, TRC, video ...).
 # Several people add readers here: each format is its own <format>_io.{h,cpp} with <format>_io_test.cpp.
 sf_module_sources(SF_IO_SOURCES)
-set(SF_IO_DEPS sf_core_torch)
-foreach(m geometry keypoints camera triangulation body)
-  list(APPEND SF_IO_DEPS $<TARGET_NAME_IF_EXISTS:sf_${m}>)
-endforeach()
+set(SF_IO_DEPS sf_core_torch sf_geometry sf_keypoints sf_camera sf_triangulation sf_body)
 if(OpenCV_FOUND)
   list(APPEND SF_IO_DEPS ${OpenCV_LIBS})
 endif()
@@ -13,6 +10,21 @@ if(TARGET tomlplusplus::tomlplusplus)
   list(APPEND SF_IO_DEPS tomlplusplus::tomlplusplus)
 endif()
 sf_add_library(NAME io SOURCES ${SF_IO_SOURCES} DEPS ${SF_IO_DEPS} nlohmann_json::nlohmann_json TORCH)
+# The default body cache's key (default_body_cache.h): a hash of the generator's sources (the body module) and of
+# the cache reader; CMake reconfigures when one of them changes, so the key follows every edit.
+file(GLOB SF_BODY_GENERATOR_SOURCES ${PROJECT_SOURCE_DIR}/src/skelformer/body/*.cpp ${PROJECT_SOURCE_DIR}/src/skelformer/body/*.h)
+list(FILTER SF_BODY_GENERATOR_SOURCES EXCLUDE REGEX "_test\\.cpp$|test_bodies\\.h$")
+list(APPEND SF_BODY_GENERATOR_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/default_body_cache.cpp)
+list(SORT SF_BODY_GENERATOR_SOURCES)
+set(SF_BODY_GENERATOR_HASHES "")
+foreach(f ${SF_BODY_GENERATOR_SOURCES})
+  file(SHA256 ${f} h)
+  string(APPEND SF_BODY_GENERATOR_HASHES ${h})
+endforeach()
+string(SHA256 SF_DEFAULT_BODY_KEY "${SF_BODY_GENERATOR_HASHES}")
+string(SUBSTRING ${SF_DEFAULT_BODY_KEY} 0 16 SF_DEFAULT_BODY_KEY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SF_BODY_GENERATOR_SOURCES})
+set_source_files_properties(default_body_cache.cpp PROPERTIES COMPILE_DEFINITIONS SF_DEFAULT_BODY_KEY="${SF_DEFAULT_BODY_KEY}")
 # One test executable per format keeps one reader's broken test from blocking the others.
 file(GLOB SF_IO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(t ${SF_IO_TESTS})

@@ -15,10 +15,7 @@
 #include "skelformer/core/log.h"
 #include "skelformer/core/npy.h"
 #include "skelformer/core/tensor_npy.h"
-#if __has_include("skelformer/body/default_body.h")
-#include "skelformer/body/default_body.h"
-#define SF_HAVE_DEFAULT_BODY 1
-#endif
+#include "skelformer/io/default_body_cache.h"
 
 namespace skelformer {
 
@@ -222,15 +219,11 @@ void write_obj(const std::string& path, const at::Tensor& vertices, const at::Te
 
 BodyModel load_body_model(const std::string& name_or_path) {
   if (name_or_path.empty() || name_or_path == "default") {
-#ifdef SF_HAVE_DEFAULT_BODY
     static std::mutex mu;
     static std::optional<BodyModel> cached;
     std::lock_guard<std::mutex> lock(mu);
-    if (!cached) cached = make_default_body();
+    if (!cached) cached = load_default_body_cached();
     return *cached;
-#else
-    SF_THROW("the default body is not available in this build (body/default_body.h is missing); pass a model file");
-#endif
   }
   return read_body_model_npz(name_or_path);
 }

@@ -34,8 +34,8 @@
 
 namespace skelformer {
 
-/// "" or "default" -> the open default body (generated once per process, then cached); otherwise a path to an
-/// npz file (read_body_model_npz).
+/// "" or "default" -> the open default body (read from the per-machine cache, generated when it is missing:
+/// default_body_cache.h; then kept for the process); otherwise a path to an npz file (read_body_model_npz).
 BodyModel load_body_model(const std::string& name_or_path);
 
 /// Reads and validates an SMPL / SMPL+H / SMPL-X npz (see above). `gender_hint` is used when neither the file

@@ -96,6 +96,11 @@ MotionSequence read_amass_npz(const std::string& path) {
     m.fps = v[0];
     break;
   }
+  if (npz.count("fit_loss")) {
+    auto v = npz.at("fit_loss").to_doubles();
+    SF_THROW_IF(v.size() != 1, "{}: fit_loss must be a scalar", path);
+    m.fit_loss = v[0];
+  }
   if (npz.count("gender")) {
     const auto& g = npz.at("gender");
     if (g.is_string()) {

@@ -12,6 +12,8 @@
 //                    into `betas` and kept in `betas_per_frame`; [0] when absent, and then not written)
 //   mocap_framerate  scalar fps (also `mocap_frame_rate`; 0 when absent)
 //   gender           string (optional; "neutral" when absent)
+//   fit_loss         scalar (optional): the residual of the SMPL fit that produced the file, as its source
+//                    reports it (AIST++); NaN when absent. Read only, for filtering failed fits.
 // Written (the IK results npz contract): poses [F,156] float64, betas [S] float64, trans [F,3] float64,
 // mocap_framerate float64, gender string, and when present betas_per_frame [F,S] float32, joints [F,J,3]
 // float32, vertices [F,V,3] float32, keypoint_error [F] float32 (metres; NaN for a frame with no visible
@@ -20,6 +22,7 @@
 
 #include <ATen/Tensor.h>
 
+#include <limits>
 #include <string>
 
 namespace skelformer {
@@ -33,6 +36,7 @@ struct MotionSequence {
   at::Tensor betas;            // [S] float64 (per sequence; S = 0: none stored)
   double fps = 0.0;            // mocap_framerate
   std::string gender = "neutral";
+  double fit_loss = std::numeric_limits<double>::quiet_NaN();  // the source's fit residual (NaN: not stated)
   std::string source_layout = "smplh";  // "smpl" | "smplh" | "smplx": the pose layout in the file
   bool has_finger_poses = true;  // false when the file stores no finger rotations (SMPL rows, or split files
                                  // without pose_hand): the fingers in `poses` are then zeros, not a capture

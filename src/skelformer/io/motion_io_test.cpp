@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "skelformer/core/check.h"
@@ -99,6 +100,10 @@ TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
   EXPECT_FALSE(m.has_finger_poses);  // no pose_hand: the zero fingers are not a capture
   EXPECT_EQ(m.betas.size(0), 10);  // never padded or truncated here
   EXPECT_DOUBLE_EQ(m.fps, 60.0);
+  EXPECT_TRUE(std::isnan(m.fit_loss));  // not stated
+  npz["fit_loss"] = NpyArray::scalar_double(2.5);  // AIST++ files state their fit residual
+  write_npz(path, npz);
+  EXPECT_DOUBLE_EQ(read_amass_npz(path).fit_loss, 2.5);
   // Without betas: none (S = 0), and none written back.
   npz.erase("betas");
   write_npz(path, npz);

@@ -1,5 +1,8 @@
 #include "skelformer/keypoints/layout.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <set>
 
 #include "skelformer/core/check.h"
@@ -256,6 +259,39 @@ KeypointLayout sided_hand_layout(const std::string& side) {
               side);
   const std::string p = side + "_";
   return make_layout(side + "_hand21", prefixed(kHandParts, p), hand_edges(p));
+}
+
+const std::vector<std::string>& body_part_names() {
+  static const std::vector<std::string> parts = {"hands",     "left_hand",  "right_hand", "feet",
+                                                 "left_foot", "right_foot", "left_side",  "right_side"};
+  return parts;
+}
+
+std::vector<int> body_part_keypoints(const std::vector<std::string>& names, const std::string& part) {
+  const auto& known = body_part_names();
+  SF_THROW_IF(std::find(known.begin(), known.end(), part) == known.end(),
+              "unknown body part '{}' (expected one of: {})", part, fmt::join(known, ", "));
+  auto starts = [](const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; };
+  auto ends = [](const std::string& s, const std::string& e) {
+    return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+  };
+  const bool any_side = part == "hands" || part == "feet";
+  const std::string side = any_side ? "" : part.substr(0, part.find('_') + 1);  // "left_" | "right_"
+  std::vector<int> out;
+  for (size_t i = 0; i < names.size(); ++i) {
+    const auto& n = names[i];
+    std::string rest;
+    if (starts(n, "left_")) rest = n.substr(5);
+    else if (starts(n, "right_")) rest = n.substr(6);
+    else continue;  // mid-line points (nose, neck, mid_hip) belong to no part
+    if (!any_side && !starts(n, side)) continue;
+    const bool hand = std::find(kHandParts.begin(), kHandParts.end(), rest) != kHandParts.end();
+    const bool foot = ends(rest, "toe") || rest == "heel";
+    const bool face = rest == "eye" || rest == "ear" || starts(rest, "eye_") || starts(rest, "mouth");
+    const bool take = ends(part, "hand") || part == "hands" ? hand : ends(part, "foot") || part == "feet" ? foot : !face;
+    if (take) out.push_back(static_cast<int>(i));
+  }
+  return out;
 }
 
 }  // namespace skelformer

@@ -55,4 +55,14 @@ KeypointLayout make_layout(const std::string& name, const std::vector<std::strin
 /// output maps onto wholebody65 / coco_wholebody133 by name. Layout name "<side>_hand21".
 KeypointLayout sided_hand_layout(const std::string& side);
 
+/// The body parts that part-level occlusion knows: hands, left_hand, right_hand, feet, left_foot, right_foot,
+/// left_side, right_side.
+const std::vector<std::string>& body_part_names();
+
+/// Indices (into `names`) of the keypoints of one body part, by name: a hand is its hand21 points
+/// ("<side>_hand_root", "<side>_thumb1", ...; not the body's wrist), a foot its toes and heel (not the ankle), a
+/// side every "<side>_" point except the face (eyes, ears, mouth corners). Mid-line points belong to none. Throws
+/// Error for an unknown part.
+std::vector<int> body_part_keypoints(const std::vector<std::string>& names, const std::string& part);
+
 }  // namespace skelformer

@@ -139,5 +139,32 @@ TEST(Layout, MakeLayoutRejectsBadDefinitions) {
   EXPECT_EQ(l.flip_pairs[0], std::make_pair(0, 1));
 }
 
+TEST(Layout, BodyPartsByName) {
+  const auto& wb = get_layout("wholebody65");
+  auto names_of = [&](const std::string& part) {
+    std::set<std::string> out;
+    for (int i : body_part_keypoints(wb.names, part)) out.insert(wb.names[i]);
+    return out;
+  };
+  EXPECT_EQ(body_part_keypoints(wb.names, "hands").size(), 42u);
+  EXPECT_EQ(body_part_keypoints(wb.names, "left_hand").size(), 21u);
+  EXPECT_TRUE(names_of("left_hand").count("left_hand_root"));
+  EXPECT_FALSE(names_of("left_hand").count("left_wrist"));  // the body's wrist stays
+  EXPECT_EQ(names_of("feet"), (std::set<std::string>{"left_big_toe", "left_small_toe", "left_heel", "right_big_toe",
+                                                     "right_small_toe", "right_heel"}));
+  EXPECT_EQ(names_of("right_foot").size(), 3u);
+  // A side: its arm, leg, foot and hand, not its eye or ear, nothing of the other side or the mid-line.
+  auto left = names_of("left_side");
+  EXPECT_EQ(left.size(), 6u + 3u + 21u);
+  for (const char* n : {"left_shoulder", "left_wrist", "left_hip", "left_ankle", "left_heel", "left_pinky4"})
+    EXPECT_TRUE(left.count(n)) << n;
+  for (const char* n : {"left_eye", "left_ear", "nose", "right_hip"}) EXPECT_FALSE(left.count(n)) << n;
+  // BODY_25 has no hand points; its neck and mid-hip are on no side.
+  const auto& b25 = get_layout("body25");
+  EXPECT_TRUE(body_part_keypoints(b25.names, "hands").empty());
+  EXPECT_EQ(body_part_keypoints(b25.names, "right_side").size(), 9u);
+  EXPECT_THROW(body_part_keypoints(wb.names, "tail"), Error);
+}
+
 }  // namespace
 }  // namespace skelformer
