@@ -16,9 +16,10 @@ namespace skelformer::cli {
 namespace {
 
 void print_eval(const std::string& label, const EvalMetrics& m) {
-  std::printf("%-16s frames %lld  clips %lld  MPJPE %.1f mm  MPVPE %.1f mm  rotation error %.2f deg (body joints %.2f)\n",
+  std::printf("%-16s frames %lld  clips %lld  MPJPE %.1f mm  MPVPE %.1f mm  PA-MPVPE %.1f mm  rotation error %.2f deg "
+              "(body joints %.2f)\n",
               label.c_str(), static_cast<long long>(m.frames), static_cast<long long>(m.clips), m.mpjpe_mm,
-              m.mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
+              m.mpvpe_mm, m.pa_mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
   std::printf("%-16s MPVPE breakdown: body vertices %.1f mm; pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n",
               "", m.mpvpe_body_mm, m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
   if (m.noise_estimate_mm >= 0)

@@ -294,6 +294,14 @@ at::Tensor geodesic_distance(const at::Tensor& R1, const at::Tensor& R2) {
   return torch::atan2(0.5 * s, c);
 }
 
+at::Tensor rotation_midpoint(const at::Tensor& R1, const at::Tensor& R2) {
+  SF_THROW_IF(R1.sizes() != R2.sizes(), "rotation_midpoint: shapes {} and {} differ", shape_string(R1.sizes()),
+              shape_string(R2.sizes()));
+  auto q1 = matrix_to_quaternion(R1), q2 = matrix_to_quaternion(R2);
+  auto sign = torch::where((q1 * q2).sum(-1, true) < 0, -torch::ones({}, q1.options()), torch::ones({}, q1.options()));
+  return quaternion_to_matrix(q1 + sign * q2);  // normalised there
+}
+
 at::Tensor average_quaternions(const at::Tensor& q, const at::Tensor& weights) {
   check_last(q, 4, "q", "average_quaternions");
   SF_THROW_IF(q.dim() < 2 || q.size(-2) < 1, "average_quaternions: q has shape {}, expected [..., N, 4], N >= 1",

@@ -62,6 +62,12 @@ at::Tensor svd_orthogonalize(const at::Tensor& M);
 /// everywhere; at R1 == R2 exactly (and at exactly pi) it is the zero subgradient.
 at::Tensor geodesic_distance(const at::Tensor& R1, const at::Tensor& R2);
 
+/// The chordal mean of two rotations, argmin_R |R - R1|^2 + |R - R2|^2 = svd_orthogonalize(R1 + R2), which for
+/// two rotations is their geodesic midpoint: normalise(q1 + s q2) with s = sign(q1 . q2). Elementwise, so much
+/// faster than a batched SVD. R1, R2 [..., 3, 3] -> [..., 3, 3]. Undefined where the two are exactly pi apart
+/// (the mean is not unique; the result is then one of the candidates). No gradient guarantees.
+at::Tensor rotation_midpoint(const at::Tensor& R1, const at::Tensor& R2);
+
 /// Weighted quaternion average (Markley, Cheng, Crassidis, Oshman 2007): the eigenvector of the largest
 /// eigenvalue of sum_i w_i q_i q_i^T. q [..., N, 4] (w, x, y, z; normalised internally), weights [..., N]
 /// (>= 0; undefined = uniform) -> [..., 4] unit, w >= 0. Invariant to the sign of each q_i.

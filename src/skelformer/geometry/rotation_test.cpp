@@ -171,5 +171,22 @@ TEST(Rotation, MatchesCpu_CUDA) {
   EXPECT_THAT(d.cpu(), AllCloseTo(geodesic_distance(axis_angle_to_matrix(aa), svd_orthogonalize(M)), 1e-4));
 }
 
+TEST(RotationMidpoint, EqualsTheChordalMeanBySvd) {
+  torch::manual_seed(9);
+  auto R1 = axis_angle_to_matrix(torch::randn({500, 3}, kD) * 1.2);
+  // Second rotations up to ~170 degrees away (the mean is unique below 180).
+  auto axis = torch::randn({500, 3}, kD);
+  axis = axis / axis.norm(2, -1, true);
+  auto angle = torch::rand({500, 1}, kD) * 2.95;
+  auto R2 = torch::matmul(axis_angle_to_matrix(axis * angle), R1);
+  auto mid = rotation_midpoint(R1, R2);
+  EXPECT_THAT(mid, IsRotation(1e-9));
+  EXPECT_THAT(mid, AllCloseTo(svd_orthogonalize(R1 + R2), 1e-7));
+  // Halfway: the same angle to both.
+  EXPECT_THAT(geodesic_distance(mid, R1), AllCloseTo(geodesic_distance(mid, R2), 1e-7));
+  EXPECT_THAT(rotation_midpoint(R1, R1), AllCloseTo(R1, 1e-12));
+  EXPECT_THROW(rotation_midpoint(R1, R2.slice(0, 0, 3)), Error);
+}
+
 }  // namespace
 }  // namespace skelformer

@@ -60,6 +60,34 @@ KeypointSkinning BodySubset::keypoint_skinning(const at::Tensor& betas_in) const
   return ks;
 }
 
+BodySubsetOutput BodySubset::forward_one_shape(const at::Tensor& rotations, const at::Tensor& betas,
+                                               const KeypointSkinning& skin) const {
+  const int64_t B = rotations.size(0), J = num_joints(), K = skin.amount.size(0);
+  SF_THROW_IF(rotations.dim() != 4 || rotations.size(1) != J, "BodySubset: rotations must be [B, {}, 3, 3], got {}",
+              J, shape_string(rotations.sizes()));
+  if (has_pose_correctives()) {
+    auto b = betas.to(rotations.options()).flatten().unsqueeze(0).expand({B, betas.numel()});
+    auto out = forward(rotations, b);
+    out.vertices = at::Tensor();
+    return out;
+  }
+  const auto dtype = rotations.scalar_type();
+  auto rest = skin.rest_joints.to(dtype);                                               // [J, 3]
+  auto G = forward_kinematics(parents_, rotations, rest.unsqueeze(0).expand({B, J, 3}));  // [B, J, 4, 4]
+  auto Grot = G.slice(2, 0, 3).slice(3, 0, 3);                                          // [B, J, 3, 3]
+  auto Gt = G.slice(2, 0, 3).select(3, 3);                                              // [B, J, 3]
+  auto offset = Gt - torch::matmul(Grot, rest.unsqueeze(-1)).squeeze(-1);               // [B, J, 3]
+  // kp[b, k, r] = sum_(j, c) Grot[b, j, r, c] parts[k, j, c] + sum_j amount[k, j] offset[b, j, r]
+  auto rot_part = torch::matmul(Grot.permute({0, 2, 1, 3}).reshape({B, 3, J * 3}),
+                                skin.parts.to(dtype).reshape({K, J * 3}).t());          // [B, 3, K]
+  auto shift_part = torch::matmul(offset.transpose(1, 2), skin.amount.to(dtype).t());  // [B, 3, K]
+  BodySubsetOutput out;
+  out.joints = Gt;
+  out.keypoints = (rot_part + shift_part).transpose(1, 2);                              // [B, K, 3]
+  out.global_rotations = Grot;
+  return out;
+}
+
 BodySubsetOutput BodySubset::forward(const at::Tensor& rotations, const at::Tensor& betas_in) const {
   const int64_t B = rotations.size(0), J = num_joints(), S = joint_dirs_.size(2);
   SF_THROW_IF(rotations.dim() != 4 || rotations.size(1) != J, "BodySubset: rotations must be [B, {}, 3, 3], got {}",

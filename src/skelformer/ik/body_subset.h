@@ -42,6 +42,15 @@ class BodySubset {
   /// betas [S'] (S' <= S) -> the keypoints' skinning for that shape (float32, on the subset's device).
   KeypointSkinning keypoint_skinning(const at::Tensor& betas) const;
 
+  /// Many poses of one shape, for the fits after the network: rotations [B, J, 3, 3] local, `betas` [S'] and
+  /// `skin` = keypoint_skinning(betas) -> joints, keypoints and global rotations (no vertices). Without pose
+  /// correctives (the default body) the keypoints come from `skin` (a [B*3, 3J] x [3J, K] product instead of
+  /// skinning every support vertex: the same values up to rounding); with them this is forward().
+  BodySubsetOutput forward_one_shape(const at::Tensor& rotations, const at::Tensor& betas,
+                                     const KeypointSkinning& skin) const;
+
+  bool has_pose_correctives() const { return posedirs_.defined(); }
+
   /// Moves every array to `device`.
   void to(at::Device device);
 

@@ -6,6 +6,7 @@
 
 #include "skelformer/body/body.h"
 #include "skelformer/core/log.h"
+#include "skelformer/geometry/metrics.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/pose_prior.h"
 #include "skelformer/keypoints/layout.h"
@@ -29,7 +30,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   auto body_vertex = std::get<1>(body.weights.max(1)).lt(22).cpu();
   auto body_vertex_f = body_vertex.to(torch::kDouble);
   const double n_body_vertices = body_vertex_f.sum().item<double>();
-  double svb = 0;
+  double svb = 0, spa = 0;
   double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0, sn = 0;
   int64_t noise_clips = 0;
   at::Tensor per_joint, per_joint_mean_pose;
@@ -63,9 +64,10 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     so.vertices = true;
     auto r = solver.solve(torch::cat(inputs), torch::cat(confs), layout, so);
     auto GJ = torch::cat(gt_j), GV = torch::cat(gt_v);
-    sj += (r.joints - GJ).norm(2, -1).mean(1).sum().item<double>();
-    auto vertex_error = (r.vertices - GV).norm(2, -1).to(torch::kDouble);  // [F, V]
+    sj += mpjpe_per_sample(r.joints, GJ).sum().item<double>();
+    auto vertex_error = point_errors(r.vertices, GV);  // [F, V] float64
     sv += vertex_error.mean(1).sum().item<double>();
+    spa += pa_mpjpe_per_sample(r.vertices, GV).sum().item<double>();
     svb += (vertex_error * body_vertex_f).sum().item<double>() / n_body_vertices;
     auto g = geodesic_distance(r.rotations, R);
     sr += g.mean(1).sum().item<double>();
@@ -78,8 +80,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
       auto gv = GV.slice(0, s, e);
       auto pose_only = forward(body, dev(r.rotations), dev(betas), dev(T)).vertices.cpu();
       auto shape_only = forward(body, dev(R), dev(betas_pred), dev(T)).vertices.cpu();
-      sv_pose += (pose_only - gv).norm(2, -1).mean(1).sum().item<double>();
-      sv_shape += (shape_only - gv).norm(2, -1).mean(1).sum().item<double>();
+      sv_pose += point_errors(pose_only, gv).mean(1).sum().item<double>();
+      sv_shape += point_errors(shape_only, gv).mean(1).sum().item<double>();
     }
     st += (r.trans - T).norm(2, -1).sum().item<double>();
     if (r.noise_m >= 0) sn += r.noise_m, ++noise_clips;
@@ -95,6 +97,7 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     m.mpjpe_mm = 1000.0 * sj / m.frames;
     m.mpvpe_mm = 1000.0 * sv / m.frames;
     m.mpvpe_body_mm = 1000.0 * svb / m.frames;
+    m.pa_mpvpe_mm = 1000.0 * spa / m.frames;
     m.mpvpe_pose_only_mm = 1000.0 * sv_pose / m.frames;
     m.mpvpe_shape_only_mm = 1000.0 * sv_shape / m.frames;
     m.trans_error_mm = 1000.0 * st / m.frames;

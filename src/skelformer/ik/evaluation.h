@@ -4,7 +4,8 @@
 // (betas ~ N(0, I)), the clip's translation; keypoints from the body's own forward() and keypoint regressor;
 // each keypoint occluded with probability `occlusion` and Gaussian noise of `noise_m` added; then the full
 // `solve` path (mirror test, sequence betas, translation recovery).
-// Metrics (world frame, no alignment): MPJPE over the 52 joints, MPVPE over every vertex, mean geodesic error of
+// Metrics (geometry/metrics.h; world frame, no alignment): MPJPE over the 52 joints, MPVPE over every vertex
+// (and PA-MPVPE after a per-frame similarity alignment), mean geodesic error of
 // the 52 local rotations (and of the 22 body joints alone; per joint next to the error of a constant mean-pose
 // answer). Breakdown of the MPVPE: the predicted rotations with the true shape and translation (pose only), the
 // predicted shape with the true rotations and translation (shape only), and the mean distance of the recovered
@@ -38,6 +39,7 @@ struct EvalOptions {
 struct EvalMetrics {
   double mpjpe_mm = 0, mpvpe_mm = 0, rotation_error_deg = 0, body_rotation_error_deg = 0;
   double mpvpe_body_mm = 0;  // MPVPE over the body vertices (largest skinning weight on joints 0-21)
+  double pa_mpvpe_mm = 0;    // MPVPE after each frame's similarity alignment (geometry/metrics.h)
   double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
   double noise_estimate_mm = -1;  // mean over clips of solve's keypoint noise estimate (-1: not estimated)
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint

@@ -59,6 +59,21 @@ TEST(BodySubset, MatchesBodyForwardAndRegressor) {
   EXPECT_THROW(BodySubset(body(), "no_such_layout", 10), Error);
 }
 
+TEST(BodySubset, OneShapeForwardMatchesTheFullForward) {
+  torch::manual_seed(1);
+  BodySubset sub(body(), "wholebody65", 1);
+  ASSERT_FALSE(sub.has_pose_correctives());  // the default body: the keypoints come from the skinning parts
+  auto R = random_body_poses(64, rest());
+  R.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({64, 3})));
+  auto betas = torch::randn({16});
+  auto fast = sub.forward_one_shape(R, betas, sub.keypoint_skinning(betas));
+  auto full = sub.forward(R, betas.unsqueeze(0).expand({64, 16}));
+  EXPECT_TRUE(torch::allclose(fast.keypoints, full.keypoints, 1e-4, 2e-5));
+  EXPECT_TRUE(torch::allclose(fast.joints, full.joints, 1e-4, 1e-6));
+  EXPECT_TRUE(torch::allclose(fast.global_rotations, full.global_rotations, 1e-5, 1e-6));
+  EXPECT_FALSE(fast.vertices.defined());
+}
+
 TEST(Retarget, CmuBonesPointWhereTheBvhBonesPoint) {
   const std::string path = std::string(SKELFORMER_SHARED_DATA) + "/cmu-bvh/05_02.bvh";
   if (!fs::exists(path)) GTEST_SKIP() << "no ../shared/data/cmu-bvh (real-data test skipped)";

@@ -28,6 +28,7 @@ namespace {
 // The constant parts of the Jacobian for one shape (see refine_steps), kept sparse: a keypoint is carried by a
 // few joints (its regressor's vertices' skinning weights), and each of those joints by its few ancestors.
 struct RefineSetup {
+  KeypointSkinning skin;    // of the sequence's shape (BodySubset::forward_one_shape)
   at::Tensor rest_joints;   // [J, 3]
   at::Tensor pair_joint;    // [Np] joint i of each (keypoint k, joint i) pair with a non-zero amount
   at::Tensor pair_parts;    // [Np, 3] KeypointSkinning::parts[k, i]
@@ -63,6 +64,7 @@ RefineSetup make_setup(const BodySubset& subset, const at::Tensor& betas, int64_
     }
   auto index = [&](const std::vector<int64_t>& v) { return torch::tensor(v, torch::kLong).to(device); };
   RefineSetup su;
+  su.skin = ks;
   su.rest_joints = ks.rest_joints;
   auto pk = index(pair_k), pi = index(pair_i);
   su.pair_joint = pi;
@@ -93,10 +95,9 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
   auto prior_diag = torch::cat({torch::full({3 * Jr}, prior, d64), torch::full({3}, 1e-9, d64)});
   auto eyeN = torch::eye(N, d64);
   auto R = ref.clone();
-  auto b = betas.unsqueeze(0).expand({n, betas.size(0)});
   auto ok = (w0 > 0).sum(1) >= std::max<int64_t>(opt.min_keypoints, 1);  // [n]
   auto damping = torch::full({n}, opt.damping, d64);
-  auto pose = subset.forward(R, b);
+  auto pose = subset.forward_one_shape(R, betas, su.skin);
   auto t = robust_translation(pose.keypoints, y, w0, 2, opt.inlier_m);
   auto deviation = [&](const at::Tensor& Rc) {  // [n, 3 Jr] log(R_j R_ref,j^T)
     return matrix_to_axis_angle(torch::matmul(Rc.slice(1, 0, Jr), ref.slice(1, 0, Jr).transpose(-1, -2)))
@@ -163,7 +164,7 @@ Refined refine_steps(const BodySubset& subset, const RefineSetup& su, const at::
     auto Rn = R.clone();
     Rn.slice(1, 0, Jr).copy_(torch::matmul(axis_angle_to_matrix(phi), R.slice(1, 0, Jr)));
     auto tn = t + x.slice(1, 3 * Jr);
-    auto pn = subset.forward(Rn, b);
+    auto pn = subset.forward_one_shape(Rn, betas, su.skin);
     auto dev_n = deviation(Rn);
     auto accept = energy(pn.keypoints + tn.unsqueeze(1) - y, w, dev_n) <= energy(r, w, dev);  // [n]
     damping = torch::where(accept, damping * 0.3, damping * 10.0);

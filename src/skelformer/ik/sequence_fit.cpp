@@ -90,12 +90,13 @@ RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at
   torch::NoGradGuard ng;
   const auto device = subset.rest_joint_template().device();
   const int64_t F = rotations.size(0);
+  const auto b = betas.to(device, torch::kFloat);
+  const auto skin = subset.keypoint_skinning(b);
   std::vector<at::Tensor> roots, trans;
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch), n = e - s;
     auto R = rotations.slice(0, s, e).to(torch::kCPU, torch::kFloat);
-    auto b = betas.to(device, torch::kFloat).unsqueeze(0).expand({n, betas.size(0)});
-    auto sub = subset.forward(R.to(device), b);
+    auto sub = subset.forward_one_shape(R.to(device), b, skin);
     auto pred = sub.keypoints.cpu();  // [n, K, 3]
     auto y = keypoints.slice(0, s, e).to(torch::kCPU, torch::kFloat);
     auto w0 = weight.slice(0, s, e).to(torch::kCPU, torch::kFloat);

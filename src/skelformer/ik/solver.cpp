@@ -53,7 +53,7 @@ std::pair<at::Tensor, at::Tensor> predict_with_mirror_test(SkelFormer& model, co
   auto both = infer(model, torch::cat({kp, mirror_points(kp, keypoint_flip)}),
                     torch::cat({vis, permute_points(vis, keypoint_flip)}));
   auto back = mirror_rotations(both.rotations.slice(0, B), smplh_flip_permutation());
-  return {svd_orthogonalize(both.rotations.slice(0, 0, B) + back),
+  return {rotation_midpoint(both.rotations.slice(0, 0, B), back),  // = svd_orthogonalize of the sum
           0.5 * (both.betas.slice(0, 0, B) + both.betas.slice(0, B))};
 }
 
@@ -170,7 +170,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch);
     fo.vertices = opt.vertices;
-    auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
+    auto b = r.betas.to(device_).unsqueeze(0);  // [1, S]: one shaped rest body for the batch, not one per frame
     auto out = forward(body_, r.rotations.slice(0, s, e).to(device_), b, r.trans.slice(0, s, e).to(device_), fo);
     joints.push_back(out.joints.cpu());
     if (opt.vertices) verts.push_back(out.vertices.cpu());

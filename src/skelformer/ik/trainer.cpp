@@ -14,6 +14,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
+#include "skelformer/geometry/metrics.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/body_subset.h"
 #include "skelformer/ik/canonical_frame.h"
@@ -100,8 +101,8 @@ ValidationMetrics validate(SkelFormer& model, const BodySubset& subset, const Tr
     const int64_t e = std::min(N, s + chunk);
     auto out = model->forward(v.input.slice(0, s, e), v.visible.slice(0, s, e));
     auto fk = subset.forward(out.rotations, out.betas);
-    sj += (fk.joints - v.joints.slice(0, s, e)).norm(2, -1).mean(1).sum().item<double>();
-    sv += (fk.vertices - v.vertices.slice(0, s, e)).norm(2, -1).mean(1).sum().item<double>();
+    sj += mpjpe_per_sample(fk.joints, v.joints.slice(0, s, e)).sum().item<double>();
+    sv += mpjpe_per_sample(fk.vertices, v.vertices.slice(0, s, e)).sum().item<double>();
     auto g = geodesic_distance(out.rotations, v.rotations.slice(0, s, e));  // [n, J]
     sr += g.mean(1).sum().item<double>();
     sb += g.slice(1, 0, 22).mean(1).sum().item<double>();

@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
@@ -168,6 +169,66 @@ BvhMotion parse_bvh(const std::string& text, const std::string& what) {
 }
 
 BvhMotion read_bvh(const std::string& path) { return parse_bvh(read_file(path), path); }
+
+std::string format_bvh(const BvhMotion& m) {
+  const int64_t N = static_cast<int64_t>(m.joints.size());
+  SF_THROW_IF(N == 0 || m.joints[0].parent != -1, "format_bvh: the first joint must be the root");
+  SF_THROW_IF(static_cast<int64_t>(m.values.size()) != m.num_frames * m.num_channels,
+              "format_bvh: {} values for {} frames of {} channels", m.values.size(), m.num_frames, m.num_channels);
+  SF_THROW_IF(!(m.frame_time > 0), "format_bvh: frame_time must be > 0, got {}", m.frame_time);
+  static const char* kNames[] = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"};
+  fmt::memory_buffer out;
+  auto put = [&](int depth, const std::string& line) {
+    for (int i = 0; i < depth; ++i) fmt::format_to(std::back_inserter(out), "  ");
+    fmt::format_to(std::back_inserter(out), "{}\n", line);
+  };
+  auto vec = [](const std::array<double, 3>& v) { return fmt::format("{:.6f} {:.6f} {:.6f}", v[0], v[1], v[2]); };
+  // Depth-first nesting: the open joints form a stack; a joint's parent must be on it.
+  std::vector<int> stack;
+  auto close_top = [&] {  // the innermost open joint: its end site, then its closing brace
+    const int depth = static_cast<int>(stack.size());
+    const auto& top = m.joints[stack.back()];
+    if (top.has_end_site) {
+      put(depth, "End Site");
+      put(depth, "{");
+      put(depth + 1, "OFFSET " + vec(top.end_offset));
+      put(depth, "}");
+    }
+    stack.pop_back();
+    put(depth - 1, "}");
+  };
+  int channels = 0;
+  put(0, "HIERARCHY");
+  for (int64_t j = 0; j < N; ++j) {
+    const auto& jt = m.joints[j];
+    while (!stack.empty() && stack.back() != jt.parent) close_top();
+    SF_THROW_IF(j > 0 && stack.empty(), "format_bvh: joint '{}' (index {}) does not follow its parent's subtree "
+                "(the joints must be in depth-first order)", jt.name, j);
+    SF_THROW_IF(jt.channel_start != channels, "format_bvh: joint '{}' starts at channel {}, expected {}", jt.name,
+                jt.channel_start, channels);
+    const int depth = static_cast<int>(stack.size());
+    put(depth, fmt::format("{} {}", j == 0 ? "ROOT" : "JOINT", jt.name));
+    put(depth, "{");
+    put(depth + 1, "OFFSET " + vec(jt.offset));
+    std::string ch = fmt::format("CHANNELS {}", jt.channels.size());
+    for (auto c : jt.channels) ch += std::string(" ") + kNames[static_cast<int>(c)];
+    put(depth + 1, ch);
+    channels += static_cast<int>(jt.channels.size());
+    stack.push_back(static_cast<int>(j));
+  }
+  SF_THROW_IF(channels != m.num_channels, "format_bvh: the joints have {} channels, num_channels is {}", channels,
+              m.num_channels);
+  while (!stack.empty()) close_top();
+  fmt::format_to(std::back_inserter(out), "MOTION\nFrames: {}\nFrame Time: {:.10f}\n", m.num_frames, m.frame_time);
+  for (int64_t f = 0; f < m.num_frames; ++f) {
+    for (int64_t c = 0; c < m.num_channels; ++c)
+      fmt::format_to(std::back_inserter(out), "{}{:.6f}", c ? " " : "", m.values[f * m.num_channels + c]);
+    fmt::format_to(std::back_inserter(out), "\n");
+  }
+  return std::string(out.data(), out.size());
+}
+
+void write_bvh(const std::string& path, const BvhMotion& m) { write_file_atomic(path, format_bvh(m)); }
 
 at::Tensor bvh_rest_positions(const BvhMotion& m) {
   const int64_t N = static_cast<int64_t>(m.joints.size());

@@ -48,6 +48,13 @@ BvhMotion parse_bvh(const std::string& text, const std::string& what);
 /// Reads and parses a .bvh file.
 BvhMotion read_bvh(const std::string& path);
 
+/// BVH text of `m` (joints nested by parent in file order, which must be depth-first: every joint follows its
+/// parent and its parent's earlier children's subtrees; values with 6 decimals). Throws Error for an order that
+/// cannot be nested or values of the wrong count.
+std::string format_bvh(const BvhMotion& m);
+/// Writes format_bvh(m) atomically.
+void write_bvh(const std::string& path, const BvhMotion& m);
+
 struct BvhPose {
   at::Tensor local_rotations;   // [F, N, 3, 3] float64 parent_from_joint (root: world_from_root)
   at::Tensor global_rotations;  // [F, N, 3, 3] float64 world_from_joint
