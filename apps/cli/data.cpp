@@ -1,16 +1,25 @@
 // skelformer data bvh2amass: retarget BVH clips (CMU 31-joint skeleton) onto the body's SMPL+H skeleton and write
-// AMASS npz sequences.
+// AMASS npz sequences. skelformer data refit: re-express motion clips in the pose convention of an IK network
+// trained on SMPL fits (ik/motion_refit.h) and write them as AMASS npz, with a per-joint report.
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "command.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/geometry/rotation.h"
+#include "skelformer/body/family_skeleton.h"
+#include "skelformer/core/file_io.h"
 #include "skelformer/ik/bvh_retarget.h"
+#include "skelformer/ik/motion_refit.h"
+#include "skelformer/ik/pose_data.h"
+#include "skelformer/ik/solver.h"
+#include "skelformer/ik/weights.h"
 #include "skelformer/io/body_model_io.h"
 #include "skelformer/io/bvh_io.h"
 #include "skelformer/io/motion_io.h"
@@ -19,22 +28,17 @@ namespace skelformer::cli {
 namespace {
 namespace fs = std::filesystem;
 
-int run_data(const std::vector<std::string>& args) {
-  CLI::App app{"Motion data tools"};
-  app.require_subcommand(1);
-  auto* b2a = app.add_subcommand("bvh2amass", "retarget BVH clips onto the body and write AMASS npz");
+struct DataArgs {
   std::vector<std::string> inputs;
-  std::string out, body_name = "default";
+  std::string out, body_name = "default", weights;
   double scale = 0, fps = 0;
   bool keep_first = false;
-  b2a->add_option("inputs", inputs, "BVH files or folders")->required();
-  b2a->add_option("--out", out, "output .npz (one input file) or folder")->required();
-  b2a->add_option("--body", body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
-  b2a->add_option("--scale", scale, "file units -> metres (0 = CMU units)")->capture_default_str();
-  b2a->add_option("--fps", fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();
-  b2a->add_flag("--keep-first", keep_first, "keep frame 0 (CMU conversions add a T-pose there, dropped by default)");
-  if (int rc = parse_args(app, args); rc >= 0) return rc;
+  int pose_iterations = 4;
+};
 
+int run_bvh2amass(const DataArgs& a) {
+  const auto& inputs = a.inputs;
+  const auto& out = a.out;
   std::vector<std::string> files;
   for (const auto& p : inputs) {
     SF_THROW_IF(!fs::exists(p), "bvh2amass: '{}' does not exist", p);
@@ -49,14 +53,14 @@ int run_data(const std::vector<std::string>& args) {
   SF_THROW_IF(files.empty(), "bvh2amass: no .bvh files in the inputs");
   const bool to_folder = files.size() > 1 || fs::is_directory(out);
   if (to_folder) fs::create_directories(out);
-  auto body = load_body_model(body_name);
+  auto body = load_body_model(a.body_name);
   Progress progress("bvh2amass", static_cast<int64_t>(files.size()), "clips");
   for (const auto& f : files) {
     auto bvh = read_bvh(f);
     RetargetOptions ro;
-    ro.scale = scale;
-    ro.first = keep_first || bvh.num_frames < 2 ? 0 : 1;
-    ro.step = fps > 0 ? std::max<int64_t>(1, std::llround(bvh.fps() / fps)) : 1;
+    ro.scale = a.scale;
+    ro.first = a.keep_first || bvh.num_frames < 2 ? 0 : 1;
+    ro.step = a.fps > 0 ? std::max<int64_t>(1, std::llround(bvh.fps() / a.fps)) : 1;
     auto m = retarget_bvh(bvh, body, ro, f);
     MotionSequence seq;
     seq.poses = matrix_to_axis_angle(m.rotations).reshape({m.rotations.size(0), -1});
@@ -64,6 +68,7 @@ int run_data(const std::vector<std::string>& args) {
     seq.betas = torch::zeros({body.num_betas()}, torch::kDouble);
     seq.fps = m.fps;
     seq.gender = "neutral";
+    seq.has_finger_poses = false;  // BVH has no finger motion: written without pose_hand
     const std::string dst = to_folder ? (fs::path(out) / (fs::path(f).stem().string() + ".npz")).string() : out;
     write_amass_npz(dst, seq);
     progress.advance();
@@ -73,6 +78,97 @@ int run_data(const std::vector<std::string>& args) {
   return 0;
 }
 
+int run_refit(const DataArgs& a) {
+  std::vector<std::string> files;
+  for (const auto& p : a.inputs)
+    for (auto& f : motion_files(p)) files.push_back(std::move(f));
+  SF_THROW_IF(files.empty(), "refit: no .bvh / .npz files in the inputs");
+  SF_THROW_IF(fs::exists(a.out) && !fs::is_directory(a.out), "refit: --out '{}' exists and is not a folder", a.out);
+  fs::create_directories(a.out);
+  auto body = load_body_model(a.body_name);
+  const std::string wpath = resolve_weights_path(a.weights, SKELFORMER_SOURCE_DIR);
+  IkSolver solver(load_skelformer_weights(wpath), body, wpath);
+  RefitOptions ro;
+  ro.pose_iterations = a.pose_iterations;
+  const int64_t J = 52;
+  auto change_sum = torch::zeros({J}, torch::kDouble);
+  std::vector<float> errors;
+  nlohmann::json clips = nlohmann::json::array();
+  int64_t frames = 0;
+  Progress progress("refit", static_cast<int64_t>(files.size()), "clips");
+  for (const auto& f : files) {
+    auto clip = read_pose_clip(f, body, a.fps);
+    auto r = refit_clip(solver, clip, ro);
+    MotionSequence seq;
+    const int64_t F = r.rotations.size(0);
+    seq.poses = matrix_to_axis_angle(r.rotations.to(torch::kDouble)).reshape({F, -1});
+    seq.trans = r.trans.to(torch::kDouble);
+    seq.betas = r.betas.to(torch::kDouble);
+    seq.fps = clip.fps;
+    seq.gender = "neutral";
+    seq.has_finger_poses = clip.has_hands;
+    write_amass_npz((fs::path(a.out) / (clip.name + ".npz")).string(), seq);
+    change_sum += r.joint_change.to(torch::kDouble).sum(0);
+    auto e = r.keypoint_error.contiguous();
+    errors.insert(errors.end(), e.data_ptr<float>(), e.data_ptr<float>() + e.numel());
+    frames += F;
+    clips.push_back({{"clip", clip.name}, {"frames", F}, {"keypoint_error_mm", 1000.0 * e.mean().item<double>()},
+                     {"body_change_deg", 180.0 / M_PI * r.joint_change.slice(1, 0, 22).mean().item<double>()}});
+    progress.advance(1, fmt::format("{} frames", frames));
+  }
+  progress.finish();
+  auto err = torch::tensor(errors).to(torch::kDouble) * 1000.0;
+  auto per_joint = (change_sum * (180.0 / M_PI / frames)).contiguous();
+  const auto names = family_joint_names(body.family);
+  nlohmann::json joints = nlohmann::json::object();
+  std::string table;
+  for (int64_t j = 0; j < J; ++j) {
+    joints[names[j]] = per_joint[j].item<double>();
+    if (j < 22) table += fmt::format("  {:<16s} {:6.2f}\n", names[j], per_joint[j].item<double>());
+  }
+  const double median = err.median().item<double>();
+  const double p95 = err.quantile(0.95).item<double>();
+  nlohmann::json summary = {{"weights", wpath},
+                            {"frames", frames},
+                            {"keypoint_error_mm", {{"mean", err.mean().item<double>()}, {"median", median},
+                                                   {"p95", p95}, {"max", err.max().item<double>()}}},
+                            {"joint_change_deg", joints},
+                            {"clips", clips}};
+  const auto summary_path = (fs::path(a.out) / "refit_summary.json").string();
+  write_file_atomic(summary_path, summary.dump(1));
+  log_info(fmt::format("refit: {} clips, {} frames -> {}; keypoints kept to {:.2f} mm (median), {:.2f} mm (p95); "
+                       "mean rotation change per body joint (deg):\n{}summary: {}",
+                       files.size(), frames, a.out, median, p95, table, summary_path));
+  return 0;
+}
+
+int run_data(const std::vector<std::string>& args) {
+  CLI::App app{"Motion data tools"};
+  app.require_subcommand(1);
+  DataArgs a;
+  auto* b2a = app.add_subcommand("bvh2amass", "retarget BVH clips onto the body and write AMASS npz");
+  b2a->add_option("inputs", a.inputs, "BVH files or folders")->required();
+  b2a->add_option("--out", a.out, "output .npz (one input file) or folder")->required();
+  b2a->add_option("--body", a.body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
+  b2a->add_option("--scale", a.scale, "file units -> metres (0 = CMU units)")->capture_default_str();
+  b2a->add_option("--fps", a.fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();
+  b2a->add_flag("--keep-first", a.keep_first, "keep frame 0 (CMU conversions add a T-pose there, dropped by default)");
+  auto* refit = app.add_subcommand(
+      "refit", "re-express motion clips in the pose convention of IK weights trained on SMPL fits (AMASS npz out)");
+  refit->add_option("inputs", a.inputs, "motion files (.bvh, AMASS .npz) or folders (recursive)")
+      ->required();
+  refit->add_option("--out", a.out, "output folder: <clip>.npz per clip and refit_summary.json")->required();
+  refit->add_option("--weights", a.weights, "IK weights whose convention the clips take (default: the shipped ones)");
+  refit->add_option("--body", a.body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
+  refit->add_option("--fps", a.fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();
+  refit->add_option("--pose-iterations", a.pose_iterations, "pose refinement steps (solve's default: 2)")
+      ->capture_default_str();
+  if (int rc = parse_args(app, args); rc >= 0) return rc;
+  if (b2a->parsed()) return run_bvh2amass(a);
+  return run_refit(a);
+}
+
 }  // namespace
-SF_REGISTER_COMMAND("data", "motion data tools (bvh2amass: retarget BVH onto the SMPL+H body)", run_data);
+SF_REGISTER_COMMAND("data", "motion data tools (bvh2amass: retarget BVH onto the SMPL+H body; refit: one pose convention)",
+                    run_data);
 }  // namespace skelformer::cli

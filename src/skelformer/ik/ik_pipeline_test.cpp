@@ -15,6 +15,7 @@
 #include "skelformer/ik/body_subset.h"
 #include "skelformer/ik/bvh_retarget.h"
 #include "skelformer/ik/evaluation.h"
+#include "skelformer/ik/motion_refit.h"
 #include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/pose_prior.h"
 #include "skelformer/ik/solver.h"
@@ -260,6 +261,46 @@ TEST(Solve, RefinesThePoseOntoTheKeypoints) {
   EXPECT_GT(refined.noise_m, 0.002);  // the adaptive prior's estimate of the 5 mm noise
   EXPECT_LT(refined.noise_m, 0.006);
   EXPECT_TRUE(torch::equal(refined.rotations.slice(1, 22), plain.rotations.slice(1, 22)));  // fingers as answered
+}
+
+TEST(Refit, TakesTheNetworksConventionAndKeepsTheKeypointsAndFingers) {
+  torch::manual_seed(9);
+  auto pose = random_body_poses(1, rest()).squeeze(0);
+  auto model = planted_model(pose);  // the "convention": answers `pose` for any input
+  IkSolver solver({model, meta_for(model)}, body(), "planted");
+  const int64_t F = 5;
+  PoseClip clip;
+  clip.name = "clip";
+  clip.fps = 30;
+  clip.trans = torch::randn({F, 3});
+  // A clip the network's answer explains: the refit keeps it (the keypoints decide nothing else).
+  clip.rotations = pose.expand({F, 52, 3, 3}).contiguous();
+  RefitOptions ro;
+  ro.mirror_test = false;  // the planted answer is not mirror-symmetric
+  auto same = refit_clip(solver, clip, ro);
+  EXPECT_LT(same.joint_change.slice(1, 0, 22).max().item<double>(), 1e-3);
+  EXPECT_LT(same.keypoint_error.max().item<double>(), 1e-4);
+  // A clip bent ~10 degrees away at the limbs, with other fingers: the refit moves onto its keypoints, and the
+  // fingers stay the clip's.
+  for (int64_t j : {1, 2, 4, 5, 16, 17, 18, 19})
+    clip.rotations.select(1, j).copy_(
+        torch::matmul(axis_angle_to_matrix(torch::randn({F, 3}) * 0.1), clip.rotations.select(1, j)));
+  clip.rotations.slice(1, 22, 52).copy_(random_body_poses(F, rest()).slice(1, 22, 52));
+  auto r = refit_clip(solver, clip, ro);
+  ASSERT_EQ(r.rotations.sizes(), clip.rotations.sizes());
+  EXPECT_TRUE(torch::equal(r.rotations.slice(1, 22, 52), clip.rotations.slice(1, 22, 52)));
+  EXPECT_TRUE(torch::allclose(r.joint_change, geodesic_distance(r.rotations, clip.rotations), 1e-5, 1e-5));
+  auto kp = keypoints_of(clip.rotations, torch::zeros({F, 16}), clip.trans);
+  auto kr = keypoints_of(r.rotations, r.betas.expand({F, 16}), r.trans);
+  EXPECT_TRUE(torch::allclose(r.keypoint_error, (kr - kp).norm(2, -1).mean(1), 1e-5, 1e-6));
+  auto so = SolveOptions{};
+  so.mirror_test = false;
+  so.pose_iterations = 0;
+  auto plain = solver.solve(kp, torch::ones({F, 65}), "wholebody65", so);
+  EXPECT_LT(r.keypoint_error.mean().item<double>(), 0.3 * plain.keypoint_error.mean().item<double>());
+  EXPECT_LT(r.keypoint_error.max().item<double>(), 0.005);
+  clip.trans = torch::randn({F - 1, 3});
+  EXPECT_THROW(refit_clip(solver, clip, ro), Error);
 }
 
 TEST(Solve, MirrorTestKeepsASymmetricPlantedPose) {

@@ -80,11 +80,8 @@ at::Tensor good_frames(const PoseClip& c, const PoseDataOptions& opt) {
   return good;
 }
 
-namespace {
-
-// The motion files under one data path, sorted.
 std::vector<std::string> motion_files(const std::string& p) {
-  SF_THROW_IF(!fs::exists(p), "training data '{}' does not exist", p);
+  SF_THROW_IF(!fs::exists(p), "motion data '{}' does not exist", p);
   std::vector<std::string> files;
   if (fs::is_directory(p)) {
     for (const auto& e : fs::recursive_directory_iterator(p)) {
@@ -97,6 +94,8 @@ std::vector<std::string> motion_files(const std::string& p) {
   std::sort(files.begin(), files.end());
   return files;
 }
+
+namespace {
 
 std::string source_name(const std::string& path) {
   auto p = fs::path(path);

@@ -65,6 +65,9 @@ std::vector<std::string> default_validation_clips();
 /// True when `name` equals one of `patterns` or matches one holding '*' / '?'.
 bool clip_matches(const std::string& name, const std::vector<std::string>& patterns);
 
+/// The .bvh / .npz files under a file or folder (recursively), sorted by path; throws Error when it does not exist.
+std::vector<std::string> motion_files(const std::string& path);
+
 /// Reads one motion file (.bvh retargeted onto `body`, or AMASS .npz) subsampled to ~target_fps.
 PoseClip read_pose_clip(const std::string& path, const BodyModel& body, double target_fps);
 

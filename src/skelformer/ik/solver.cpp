@@ -114,6 +114,11 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     betas.push_back(b.cpu());
   }
   r.rotations = torch::cat(rots);
+  if (opt.finger_rotations.defined()) {
+    check_shape(opt.finger_rotations, {Dim("F", F), Dim("J - 22", r.rotations.size(1) - kSmplhBodyJoints), 3, 3},
+                "finger_rotations", "solve");
+    r.rotations.slice(1, kSmplhBodyJoints).copy_(opt.finger_rotations);
+  }
   r.betas_per_frame = torch::cat(betas);
   auto fw = r.visible_count.to(torch::kFloat).unsqueeze(1);
   r.betas = (r.betas_per_frame * fw).sum(0) / fw.sum().clamp_min(1.0);

@@ -41,6 +41,8 @@ struct SolveOptions {
   double pose_prior = 0;        // weight of the squared rotation change there (m^2 per rad^2 per unit confidence);
                                 // 0 = from the keypoints' noise, estimated per sequence (adaptive_prior)
   bool refine_hands = false;    // refine the finger joints too (else the body's 22 joints)
+  at::Tensor finger_rotations;  // optional [F, J - 22, 3, 3] local: known finger rotations (joints 22..), used
+                                // instead of the network's before the fits (e.g. a clip's own fingers)
   void validate() const;
 };
 

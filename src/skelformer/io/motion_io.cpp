@@ -120,7 +120,14 @@ MotionSequence read_amass_npz(const std::string& path) {
 void write_amass_npz(const std::string& path, const MotionSequence& m) {
   m.validate(path);
   Npz npz;
-  npz["poses"] = tensor_to_npy(m.poses.to(torch::kDouble).cpu().contiguous());
+  auto poses = m.poses.to(torch::kDouble).cpu().contiguous();
+  if (m.has_finger_poses) {
+    npz["poses"] = tensor_to_npy(poses);
+  } else {
+    // No finger capture: the split layout without pose_hand, which reads back with has_finger_poses = false.
+    npz["root_orient"] = tensor_to_npy(poses.slice(1, 0, 3).contiguous());
+    npz["pose_body"] = tensor_to_npy(poses.slice(1, 3, 66).contiguous());
+  }
   npz["trans"] = tensor_to_npy(m.trans.to(torch::kDouble).cpu().contiguous());
   if (m.betas.numel() > 0) npz["betas"] = tensor_to_npy(m.betas.to(torch::kDouble).cpu().contiguous());
   npz["mocap_framerate"] = NpyArray::scalar_double(m.fps);

@@ -14,7 +14,8 @@
 //   gender           string (optional; "neutral" when absent)
 //   fit_loss         scalar (optional): the residual of the SMPL fit that produced the file, as its source
 //                    reports it (AIST++); NaN when absent. Read only, for filtering failed fits.
-// Written (the IK results npz contract): poses [F,156] float64, betas [S] float64, trans [F,3] float64,
+// Written (the IK results npz contract): poses [F,156] float64 (a sequence with has_finger_poses = false:
+// root_orient [F,3] + pose_body [F,63] instead, so that it reads back without fingers), betas [S] float64, trans [F,3] float64,
 // mocap_framerate float64, gender string, and when present betas_per_frame [F,S] float32, joints [F,J,3]
 // float32, vertices [F,V,3] float32, keypoint_error [F] float32 (metres; NaN for a frame with no visible
 // keypoint; the only member that may hold NaN).

@@ -42,6 +42,25 @@ TEST(MotionIo, RoundTripsTheIkResultsContract) {
   EXPECT_FALSE(back.keypoint_error.defined());
 }
 
+TEST(MotionIo, ASequenceWithoutFingerPosesReadsBackWithoutThem) {
+  MotionSequence m;
+  m.poses = torch::randn({4, 156}, torch::kDouble);
+  m.poses.slice(1, 66, 156).zero_();
+  m.trans = torch::randn({4, 3}, torch::kDouble);
+  m.betas = torch::zeros({16}, torch::kDouble);
+  m.fps = 30.0;
+  m.has_finger_poses = false;
+  const auto path = tmp("nofingers.npz");
+  write_amass_npz(path, m);
+  auto npz = read_npz(path);
+  EXPECT_FALSE(npz.count("poses"));
+  EXPECT_FALSE(npz.count("pose_hand"));
+  auto back = read_amass_npz(path);
+  EXPECT_FALSE(back.has_finger_poses);
+  EXPECT_TRUE(torch::allclose(back.poses, m.poses));
+  EXPECT_TRUE(torch::allclose(back.trans, m.trans));
+}
+
 TEST(MotionIo, KeepsThePerFrameKeypointErrorWithItsMissingFrames) {
   MotionSequence m;
   m.poses = torch::zeros({3, 156}, torch::kDouble);
