@@ -31,3 +31,32 @@ foreach(t ${SF_IO_TESTS})
   get_filename_component(n ${t} NAME_WE)
   sf_add_test(NAME io_${n} SOURCES ${t} DEPS sf_io)
 endforeach()
+
+# Exports checked in other tools. tinygltf (Debian libtinygltf-dev) reads the glb back in io_motion_gltf_test;
+# without it that test skips. write_export_samples writes a BVH, a glb and the expected joints once (fixture), then
+# the Khronos glTF-Validator (scripts/validate_gltf.js, tools/node_modules) and Blender (scripts/
+# blender_import_check.py) open them; each skips (exit 77) when its tool is not installed.
+find_package(TinyGLTF CONFIG QUIET)
+if(TARGET io_motion_gltf_test AND TARGET TinyGLTF::TinyGLTF)
+  target_link_libraries(io_motion_gltf_test PRIVATE TinyGLTF::TinyGLTF)
+  target_compile_definitions(io_motion_gltf_test PRIVATE SKELFORMER_HAVE_TINYGLTF=1)
+elseif(TARGET io_motion_gltf_test)
+  message(STATUS "tinygltf not found: io_motion_gltf_test skips the read-back checks (scripts/setup.sh installs it)")
+endif()
+if(SKELFORMER_BUILD_TESTS)
+  add_executable(write_export_samples export_checks/write_export_samples.cpp)
+  target_link_libraries(write_export_samples PRIVATE sf_io)
+  sf_torch_pch(write_export_samples)
+  set(SF_EXPORT_SAMPLES ${PROJECT_BINARY_DIR}/export_samples)
+  add_test(NAME export_samples_write COMMAND write_export_samples ${SF_EXPORT_SAMPLES})
+  set_tests_properties(export_samples_write PROPERTIES FIXTURES_SETUP export_samples TIMEOUT 300)
+  add_test(NAME export_gltf_validator COMMAND sh -c
+    "command -v node >/dev/null 2>&1 || { echo 'SKIP: node is not installed (scripts/setup.sh installs nodejs)'; exit 77; }; exec node \"$0\" --strict \"$1\""
+    ${PROJECT_SOURCE_DIR}/scripts/validate_gltf.js ${SF_EXPORT_SAMPLES}/motion.glb)
+  set_tests_properties(export_gltf_validator PROPERTIES FIXTURES_REQUIRED export_samples SKIP_RETURN_CODE 77 TIMEOUT 120)
+  add_test(NAME export_blender_import COMMAND sh -c
+    "command -v blender >/dev/null 2>&1 || { echo 'SKIP: blender is not installed (scripts/setup.sh installs it unless --no-blender)'; exit 77; }; exec blender -b --factory-startup --python-exit-code 1 --python \"$0\" -- \"$1\" \"$2\" \"$3\""
+    ${PROJECT_SOURCE_DIR}/scripts/blender_import_check.py ${SF_EXPORT_SAMPLES}/motion.bvh ${SF_EXPORT_SAMPLES}/motion.glb
+    ${SF_EXPORT_SAMPLES}/expected.json)
+  set_tests_properties(export_blender_import PROPERTIES FIXTURES_REQUIRED export_samples SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
