@@ -3,7 +3,9 @@
 #       motion.bvh motion.glb expected.json
 # expected.json (write_export_samples): fps, frames, names [J], bvh_units_per_metre, joints [F][J][3] metres in the
 # export frame (+Y up). Checks, for each file: one armature with exactly the J bones named `names`, the frame count,
-# and each bone's head world position at a few frames against the expected joint, < 1 cm.
+# and each bone's head world position at a few frames against the expected joint, < 1 cm; for the glb also the
+# skinned mesh (an Armature modifier, the joints as vertex groups, and every sampled posed vertex of expected.json
+# near a vertex of the evaluated mesh, < 1 cm).
 #
 # The mapping asserted: export frame (x, y, z) -> Blender world (x, -z, y), for both files.
 #   BVH: Blender's importer with its defaults axis_forward='-Z', axis_up='Y' (the export frame's +Y becomes
@@ -134,8 +136,22 @@ def check(label, arm, first_frame):
             groups = {g.name for g in mesh.vertex_groups}
             if not groups or not groups <= set(names):
                 problems.append("the mesh's vertex groups are not the joints: %s" % sorted(groups - set(names)))
-            print("blender_import_check: glb mesh %s: %d vertices, %d vertex groups" % (
-                mesh.name, len(mesh.data.vertices), len(groups)))
+            # The skinned surface: each sampled posed vertex has a vertex of the evaluated mesh within tolerance.
+            worst_v = 0.0
+            for sample in expected.get("vertex_samples", []):
+                scene.frame_set(first_frame + int(sample["frame"]))
+                depsgraph = bpy.context.evaluated_depsgraph_get()
+                evaluated = mesh.evaluated_get(depsgraph)
+                co = numpy.array([tuple(evaluated.matrix_world @ v.co) for v in evaluated.to_mesh().vertices])
+                evaluated.to_mesh_clear()
+                for p in sample["points"]:
+                    d = float(numpy.sqrt(((co - numpy.array(tuple(to_blender(p)))) ** 2).sum(1)).min())
+                    worst_v = max(worst_v, d)
+                    if d > TOLERANCE_M:
+                        problems.append("frame %d: no skinned vertex within %g m of %s (%.4f m)" % (
+                            sample["frame"], TOLERANCE_M, tuple(round(v, 4) for v in p), d))
+            print("blender_import_check: glb mesh %s: %d vertices, %d vertex groups, worst sampled skinned vertex "
+                  "%.2e m" % (mesh.name, len(mesh.data.vertices), len(groups), worst_v))
     print("blender_import_check: %s: %d bones, %d keyframed frames (scene frames %s .. %s), worst head error "
           "%.2e m" % (label, len(bones), len(keys), keys[0], keys[-1], worst))
     return problems[:20]

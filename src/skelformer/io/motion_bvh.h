@@ -6,7 +6,8 @@
 // has zero OFFSET and channels "Xposition Yposition Zposition Zrotation Yrotation Xrotation": its position is the
 // root joint's world position (J(betas)[0] + trans); every other joint has "Zrotation Yrotation Xrotation", so a
 // joint's local rotation is Rz * Ry * Rx (intrinsic Z-Y-X, degrees), exactly the SMPL local rotation. Axes are
-// the motion's own (SMPL's model frame is Y up, facing +Z); lengths in `units_per_metre` (100: centimetres).
+// the motion's own: `skelformer export` first moves it into the export frame (io/export_frame.h: +Y up, the feet on
+// y = 0); the rest offsets are in SMPL's rest frame (Y up, facing +Z). Lengths in `units_per_metre` (100: cm).
 // Read back by io/bvh_io.h's bvh_forward, the joints are the body's FK joints (tested to < 1e-4 m).
 #pragma once
 

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 
 #include "skelformer/body/body.h"
@@ -29,7 +31,7 @@ const BodyModel& default_body() {
 }
 
 std::string temp_path(const std::string& name) {
-  auto dir = fs::temp_directory_path() / "skelformer_gltf_test";
+  auto dir = fs::temp_directory_path() / ("skelformer_gltf_test_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return (dir / name).string();
 }
@@ -106,6 +108,7 @@ std::vector<T> read_accessor(const tinygltf::Model& m, int index, int components
   return out;
 }
 
+// Loads the glb with tinygltf, then removes the file.
 tinygltf::Model load(const std::string& path) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
@@ -114,6 +117,7 @@ tinygltf::Model load(const std::string& path) {
   EXPECT_TRUE(ok) << err;
   EXPECT_TRUE(err.empty()) << err;
   EXPECT_TRUE(warn.empty()) << warn;
+  fs::remove(path);
   return model;
 }
 

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -20,7 +22,7 @@ namespace fs = std::filesystem;
 TEST(MotionObj, OneMeshPerFrameAsBodyPoseWritesIt) {
   const auto body = load_body_model("default");
   auto m = export_testing::z_up_motion(3);
-  const auto dir = (fs::temp_directory_path() / "skelformer_obj_test").string();
+  const auto dir = (fs::temp_directory_path() / ("skelformer_obj_test_" + std::to_string(::getpid()))).string();
   fs::remove_all(dir);
   ObjSequenceOptions o;
   o.batch = 2;  // two batches
@@ -49,6 +51,7 @@ TEST(MotionObj, OneMeshPerFrameAsBodyPoseWritesIt) {
   }
   MotionSequence empty;
   EXPECT_THROW(write_obj_sequence(dir, empty, body), Error);
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -2,7 +2,8 @@
 // export_blender_import). The synthetic Z-up test motion (io/export_test_motion.h) on the default body, moved into
 // the export frame (auto up, floor on) and written as DIR/motion.bvh (centimetres), DIR/motion.glb, and
 // DIR/expected.json: fps, frames, the joint names, the BVH's units per metre and the body's FK joints in the export
-// frame ("joints" [F][J][3], metres), which the exported files must reproduce.
+// frame ("joints" [F][J][3], metres), which the exported files must reproduce, and every 250th posed vertex at three
+// frames ("vertex_samples": [{frame, points [N][3]}]) for the glb's skinned mesh.
 #include <torch/torch.h>
 
 #include <cstdio>
@@ -46,12 +47,23 @@ int main(int argc, char** argv) {
       for (int64_t j = 0; j < J; ++j) fr.push_back({ja[f][j][0], ja[f][j][1], ja[f][j][2]});
       rows.push_back(fr);
     }
+    // Posed vertices (every 250th) at a few frames, in the export frame, for the skinned mesh check.
+    auto verts = apply_export_frame(frame, forward_axis_angle(body, motion.poses, motion.betas, motion.trans).vertices)
+                     .contiguous();
+    auto va = verts.accessor<double, 3>();
+    nlohmann::json samples = nlohmann::json::array();
+    for (int64_t f : {int64_t(0), F / 2, F - 1}) {
+      nlohmann::json pts = nlohmann::json::array();
+      for (int64_t v = 0; v < verts.size(1); v += 250) pts.push_back({va[f][v][0], va[f][v][1], va[f][v][2]});
+      samples.push_back({{"frame", f}, {"points", pts}});
+    }
     nlohmann::json doc = {{"fps", motion.fps},
                           {"frames", F},
                           {"names", family_joint_names(body.family)},
                           {"bvh_units_per_metre", bo.units_per_metre},
                           {"export_frame", frame.describe()},
-                          {"joints", rows}};
+                          {"joints", rows},
+                          {"vertex_samples", samples}};
     write_file_atomic((dir / "expected.json").string(), doc.dump());
     std::printf("write_export_samples: %s/{motion.bvh, motion.glb, expected.json} (%lld frames; %s)\n",
                 dir.string().c_str(), (long long)F, frame.describe().c_str());
