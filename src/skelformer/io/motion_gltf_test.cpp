@@ -117,7 +117,9 @@ tinygltf::Model load(const std::string& path) {
   EXPECT_TRUE(ok) << err;
   EXPECT_TRUE(err.empty()) << err;
   EXPECT_TRUE(warn.empty()) << warn;
-  fs::remove(path);
+  std::error_code ec;
+  fs::remove(path, ec);
+  fs::remove(fs::path(path).parent_path(), ec);  // the per-process folder, once empty
   return model;
 }
 
