@@ -67,8 +67,11 @@ int run_capture_command(const std::vector<std::string>& args) {
   app.add_option("--weights", o.weights_path, "IK weights (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
   app.add_option("--body", o.body, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   app.add_flag("--no-mirror", no_mirror, "turn solve's mirror test off (faster, less accurate)");
-  app.add_option("--min-keypoints", o.min_body_keypoints, "a frame is solved when at least this many of the 17 COCO body "
-                 "keypoints are triangulated")->capture_default_str();
+  bool legs_optional = false;
+  app.add_option("--min-keypoints", o.min_body_keypoints, "a frame is solved when at least this many of the 12 torso and "
+                 "limb keypoints (shoulders, elbows, wrists, hips, knees, ankles) are triangulated")->capture_default_str();
+  app.add_flag("--legs-optional", legs_optional, "solve frames without a knee or ankle of each leg too (else they are "
+               "filled or held: the solve would invent the leg)");
   app.add_option("--max-fit-error", o.max_fit_error_m, "a solved frame whose mean keypoint distance (m) is above this "
                  "is a poor fit, filled or held")->capture_default_str();
   app.add_option("--max-gap", o.gaps.max_fill_seconds, "gaps up to this long (s) are interpolated; longer ones hold "
@@ -90,6 +93,7 @@ int run_capture_command(const std::vector<std::string>& args) {
   }
   o.triangulation.selection = parse_view_selection(selection);
   o.filter = !no_filter;
+  o.require_legs = !legs_optional;
   o.solve.mirror_test = !no_mirror;
   o.openpose_json = !no_json;
   if (!o.videos.empty() && o.from == CaptureStage::kDetect) {

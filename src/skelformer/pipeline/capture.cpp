@@ -15,6 +15,7 @@
 #include "skelformer/core/npy.h"
 #include "skelformer/io/body_model_io.h"
 #include "skelformer/io/calibration_io.h"
+#include "skelformer/io/export_frame.h"
 #include "skelformer/io/keypoints2d_io.h"
 #include "skelformer/io/keypoints3d_io.h"
 #include "skelformer/io/motion_bvh.h"
@@ -56,31 +57,45 @@ CapturePaths::CapturePaths(const std::string& out_dir) : dir(out_dir) {
   summary = (d / "summary.json").string();
 }
 
-std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body_keypoints) {
+std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body_keypoints, bool require_legs) {
   const auto& layout = get_layout(k.layout);
+  // The torso and limb points of COCO's 17 (the face's five say little about the pose).
+  static const std::vector<std::string> kBody = {"left_shoulder", "right_shoulder", "left_elbow", "right_elbow",
+                                                 "left_wrist", "right_wrist", "left_hip", "right_hip",
+                                                 "left_knee", "right_knee", "left_ankle", "right_ankle"};
   std::vector<int> body;
-  for (const auto& n : get_layout("coco17").names)
-    if (int i = layout.index(n); i >= 0) body.push_back(i);
-  std::vector<FrameIssue> out(static_cast<size_t>(k.frames), FrameIssue::kNone);
+  for (const auto& n : kBody) body.push_back(layout.index(n));
   const int64_t K = k.num_keypoints;
+  std::vector<FrameIssue> out(static_cast<size_t>(k.frames), FrameIssue::kNone);
   for (int64_t t = 0; t < k.frames; ++t) {
+    auto has = [&](int j) { return j >= 0 && k.confidence[t * K + j] > 0; };
     int64_t any = 0, n_body = 0;
     for (int64_t j = 0; j < K; ++j) any += k.confidence[t * K + j] > 0;
-    for (int j : body) n_body += k.confidence[t * K + j] > 0;
+    for (int j : body) n_body += has(j);
+    const bool legs = (has(body[8]) || has(body[10])) && (has(body[9]) || has(body[11]));
     if (any == 0) out[t] = FrameIssue::kNoPerson;
-    else if (n_body < min_body_keypoints) out[t] = FrameIssue::kFewKeypoints;
+    else if (n_body < min_body_keypoints || (require_legs && !legs)) out[t] = FrameIssue::kFewKeypoints;
   }
   return out;
 }
 
 void export_capture_motion(const MotionSequence& motion, const BodyModel& body, const CaptureScene& scene,
                            const std::string& path, double units_per_metre) {
-  // The scene is the input of the export frame (world -> Y-up rotation, floor shift); the BVH is written in the
-  // motion's own axes until that frame exists, and says so in the log.
-  (void)scene;
   BvhExportOptions o;
   o.units_per_metre = units_per_metre;
-  write_bvh(path, motion_to_bvh(motion, body, o));
+  write_bvh(path, motion_to_bvh(to_export_frame(motion, body, capture_export_frame(scene)), body, o));
+}
+
+ExportFrame capture_export_frame(const CaptureScene& scene) {
+  SF_CHECK(scene.up.defined() && scene.up.numel() == 3);
+  const auto u = scene.up.to(torch::kDouble).contiguous();
+  ExportFrame f;
+  f.up = {u[0].item<double>(), u[1].item<double>(), u[2].item<double>()};
+  f.rotation = up_to_y_rotation(f.up);
+  f.up_source = scene.up_source;
+  f.floor = scene.floor_estimated;
+  if (f.floor) f.offset = {0.0, -scene.floor_height, 0.0};  // E maps up to +Y: the height along up is export y
+  return f;
 }
 
 namespace {
@@ -367,13 +382,13 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   if (from <= CaptureStage::kSolve) {
     const auto t0 = Clock::now();
     const int64_t F = k3f.frames, K = k3f.num_keypoints;
-    issues = keypoint_frame_issues(k3f, opt.min_body_keypoints);
+    issues = keypoint_frame_issues(k3f, opt.min_body_keypoints, opt.require_legs);
     std::vector<int64_t> solve_idx;
     for (int64_t t = 0; t < F; ++t)
       if (issues[t] == FrameIssue::kNone) solve_idx.push_back(t);
-    SF_THROW_IF(solve_idx.empty(), "capture: none of the {} frames has a person with at least {} of the 17 body "
-                "keypoints triangulated; nothing to solve (see the triangulation summary above)", F,
-                opt.min_body_keypoints);
+    SF_THROW_IF(solve_idx.empty(), "capture: none of the {} frames has a person with at least {} of the 12 torso "
+                "and limb keypoints{} triangulated; nothing to solve (see the triangulation summary above)", F,
+                opt.min_body_keypoints, opt.require_legs ? " and a knee or ankle of each leg" : "");
     SF_THROW_IF(opt.weights_path.empty(), "capture: no IK weights path");
     Progress bar("solve", static_cast<int64_t>(solve_idx.size()), "frames");
     IkSolver solver(load_skelformer_weights(opt.weights_path), the_body(), opt.weights_path);
@@ -440,8 +455,9 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     bar.finish();
     stage_at(3).ran = true;
     stage_at(3).seconds = since(t0);
-    log_info(fmt::format("capture: wrote {} (the motion's own axes; world up is {})", P.bvh,
-                         format_direction(sum.scene.up)));
+    log_info(fmt::format("capture: wrote {} in the export frame (up {} -> +Y{})", P.bvh, format_direction(sum.scene.up),
+                         sum.scene.floor_estimated ? fmt::format(", floor {:.3f} m -> y = 0", sum.scene.floor_height)
+                                                   : std::string()));
   }
 
   for (const auto& [what, path] : std::vector<std::pair<std::string, std::string>>{

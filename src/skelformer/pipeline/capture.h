@@ -12,8 +12,8 @@
 //                (1 = solved from data, 0 = filled or held) and `frame_issue` [F] uint8 (FrameIssue codes).
 //                The 3D keypoints are low-pass filtered first (temporal_filter.h); frames without a person,
 //                with too few keypoints or with a poor fit are filled or held (gap_fill.h).
-//   export       motion.bvh (io/motion_bvh.h), in the motion's own (world) axes; the scene (up, floor) is
-//                passed to the export step (export_capture_motion) for the export frame.
+//   export       motion.bvh (io/motion_bvh.h) in the export frame (io/export_frame.h) built from the scene:
+//                +Y up, the floor at y = 0 (export_capture_motion). motion.npz stays in the world frame.
 // Then summary.json (CaptureSummary). `from` reruns from a stage with what `out_dir` holds; a stage that runs
 // first removes its own and the later stages' outputs and summary.json, so the folder never mixes two runs.
 #pragma once
@@ -25,6 +25,7 @@
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/detect/wholebody_detector.h"
+#include "skelformer/io/export_frame.h"
 #include "skelformer/io/motion_io.h"
 #include "skelformer/pipeline/capture_scene.h"
 #include "skelformer/pipeline/capture_summary.h"
@@ -66,7 +67,8 @@ struct CaptureOptions {
   std::string weights_path;               // resolved (ik/weights.h resolve_weights_path)
   std::string body = "default";
   SolveOptions solve;
-  int min_body_keypoints = 6;             // of the 17 COCO body points, for a frame to be solved
+  int min_body_keypoints = 6;             // of the 12 torso and limb points (COCO's 17 without the face)
+  bool require_legs = true;               // and a knee or ankle of each leg, for a frame to be solved
   double max_fit_error_m = 0.10;          // solve's keypoint_error above this: the frame is a poor fit
   GapPolicy gaps;
 
@@ -85,12 +87,17 @@ struct CapturePaths {
 /// naming the missing file when `from` needs an output of an earlier stage that `out_dir` lacks.
 CaptureSummary run_capture(const CaptureOptions& options);
 
-/// Per frame: kNoPerson (no keypoint triangulated), kFewKeypoints (fewer than `min_body_keypoints` of the COCO
-/// body points present) or kNone. The layout must be registered.
-std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body_keypoints);
+/// Per frame: kNoPerson (no keypoint triangulated), kFewKeypoints (fewer than `min_body_keypoints` of the 12
+/// torso and limb points of COCO's 17 -- shoulders, elbows, wrists, hips, knees, ankles -- or, with
+/// `require_legs`, a leg without its knee and its ankle: the solve would invent it) or kNone. The layout must be
+/// registered.
+std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body_keypoints, bool require_legs = true);
 
-/// The export step: `motion` on `body` as BVH at `path`. The scene (up, floor) is where the export frame
-/// (a world -> Y-up rotation and a floor shift) plugs in; until then the BVH keeps the motion's own axes.
+/// The export frame (io/export_frame.h) of the scene: the shortest-arc rotation taking `up` to +Y and, when the
+/// floor was estimated, the shift that puts it at y = 0.
+ExportFrame capture_export_frame(const CaptureScene& scene);
+
+/// The export step: `motion` on `body`, moved into the scene's export frame, as BVH at `path`.
 void export_capture_motion(const MotionSequence& motion, const BodyModel& body, const CaptureScene& scene,
                            const std::string& path, double units_per_metre);
 

@@ -65,7 +65,7 @@ const std::vector<std::string> kAnkles = {"left_ankle", "right_ankle"};
 
 }  // namespace
 
-at::Tensor parse_up_axis(const std::string& s) {
+at::Tensor parse_up_direction(const std::string& s) {
   static const std::vector<std::pair<std::string, Eigen::Vector3d>> axes = {
       {"+x", {1, 0, 0}}, {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}}, {"-y", {0, -1, 0}}, {"+z", {0, 0, 1}},
       {"-z", {0, 0, -1}}, {"x", {1, 0, 0}}, {"y", {0, 1, 0}}, {"z", {0, 0, 1}}};
@@ -134,7 +134,7 @@ CaptureScene estimate_capture_scene(const std::vector<Camera>& cameras, const Ke
   s.camera_up = camera_up_direction(cameras);
   s.body_up = body_up_direction(keypoints);
   if (up_flag != "auto") {
-    s.up = parse_up_axis(up_flag);
+    s.up = parse_up_direction(up_flag);
     s.up_source = "--up " + up_flag;
   } else {
     Eigen::Vector3d u;

@@ -40,7 +40,7 @@ struct CaptureScene {
 };
 
 /// "+z" -> (0, 0, 1) etc.; throws Error for anything but auto handled elsewhere and +-x, +-y, +-z.
-at::Tensor parse_up_axis(const std::string& s);
+at::Tensor parse_up_direction(const std::string& s);
 
 /// The cameras' mean up direction (unit [3] float64); undefined without cameras.
 at::Tensor camera_up_direction(const std::vector<Camera>& cameras);

@@ -164,7 +164,7 @@ TEST(CaptureScene, UpFromCamerasAndBodyIsSnappedToTheAxis) {
   EXPECT_EQ(format_direction(given.up), "-y");
   EXPECT_EQ(given.floor_height, 0.0);
   EXPECT_FALSE(given.floor_estimated);
-  EXPECT_THROW(parse_up_axis("up"), Error);
+  EXPECT_THROW(parse_up_direction("up"), Error);
 
   // A Y-up world: cameras and body agree on +y.
   std::vector<Camera> yup = ring_of_cameras(3);
@@ -175,13 +175,21 @@ TEST(CaptureScene, UpFromCamerasAndBodyIsSnappedToTheAxis) {
 }
 
 TEST(CaptureScene, FrameIssuesFromTheKeypoints) {
-  Keypoints3D k = standing_person(3, 0.0);  // 5 of the 17 body keypoints per frame
-  k.confidence[17 * 1 + 0] = 0;             // frame 1: 4 left
-  for (int j = 0; j < 17; ++j) k.confidence[17 * 2 + j] = 0;  // frame 2: nobody
-  const auto issues = keypoint_frame_issues(k, 5);
+  // nose, left_eye, left_ankle, right_ankle, left_hip: 3 torso/limb points, both legs (ankles).
+  Keypoints3D k = standing_person(5, 0.0);
+  const auto& layout = get_layout("coco17");
+  auto drop = [&](int t, const char* name) { k.confidence[17 * t + layout.index(name)] = 0; };
+  drop(1, "left_hip");                                         // frame 1: 2 left
+  drop(2, "right_ankle");                                      // frame 2: the right leg is missing
+  for (int j = 0; j < 17; ++j) k.confidence[17 * 3 + j] = 0;  // frame 3: nobody
+  for (const char* n : {"left_ankle", "right_ankle", "left_hip"}) drop(4, n);  // frame 4: only the face
+  const auto issues = keypoint_frame_issues(k, 3);
   EXPECT_EQ(issues[0], FrameIssue::kNone);
   EXPECT_EQ(issues[1], FrameIssue::kFewKeypoints);
-  EXPECT_EQ(issues[2], FrameIssue::kNoPerson);
+  EXPECT_EQ(issues[2], FrameIssue::kFewKeypoints);
+  EXPECT_EQ(issues[3], FrameIssue::kNoPerson);
+  EXPECT_EQ(issues[4], FrameIssue::kFewKeypoints);
+  EXPECT_EQ(keypoint_frame_issues(k, 2, false)[2], FrameIssue::kNone);  // legs not required
 }
 
 }  // namespace
