@@ -19,6 +19,7 @@
 #include "skelformer/io/keypoints2d_io.h"
 #include "skelformer/io/keypoints3d_io.h"
 #include "skelformer/io/motion_bvh.h"
+#include "skelformer/io/motion_gltf.h"
 #include "skelformer/io/openpose_json_writer.h"
 #include "skelformer/io/trc_io.h"
 #include "skelformer/keypoints/layout.h"
@@ -54,6 +55,7 @@ CapturePaths::CapturePaths(const std::string& out_dir) : dir(out_dir) {
   trc = (d / "keypoints3d.trc").string();
   motion = (d / "motion.npz").string();
   bvh = (d / "motion.bvh").string();
+  glb = (d / "motion.glb").string();
   summary = (d / "summary.json").string();
 }
 
@@ -80,10 +82,12 @@ std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body
 }
 
 void export_capture_motion(const MotionSequence& motion, const BodyModel& body, const CaptureScene& scene,
-                           const std::string& path, double units_per_metre) {
+                           const std::string& bvh_path, double units_per_metre, const std::string& glb_path) {
   BvhExportOptions o;
   o.units_per_metre = units_per_metre;
-  write_bvh(path, motion_to_bvh(to_export_frame(motion, body, capture_export_frame(scene)), body, o));
+  const MotionSequence exported = to_export_frame(motion, body, capture_export_frame(scene));
+  write_bvh(bvh_path, motion_to_bvh(exported, body, o));
+  if (!glb_path.empty()) write_glb(glb_path, motion_to_skinned_animation(exported, body));
 }
 
 ExportFrame capture_export_frame(const CaptureScene& scene) {
@@ -255,6 +259,7 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   if (from <= CaptureStage::kTriangulate) remove_output(P.keypoints3d), remove_output(P.trc);
   if (from <= CaptureStage::kSolve) remove_output(P.motion);
   remove_output(P.bvh);
+  remove_output(P.glb);
 
   CalibrationReadOptions copt;
   copt.units = opt.calibration_units;
@@ -450,19 +455,19 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   {
     const auto t0 = Clock::now();
     Progress bar("export", motion.num_frames(), "frames");
-    export_capture_motion(motion, the_body(), sum.scene, P.bvh, opt.bvh_units_per_metre);
+    export_capture_motion(motion, the_body(), sum.scene, P.bvh, opt.bvh_units_per_metre, P.glb);
     bar.set(motion.num_frames());
     bar.finish();
     stage_at(3).ran = true;
     stage_at(3).seconds = since(t0);
-    log_info(fmt::format("capture: wrote {} in the export frame (up {} -> +Y{})", P.bvh, format_direction(sum.scene.up),
+    log_info(fmt::format("capture: wrote {} and {} in the export frame (up {} -> +Y{})", P.bvh, P.glb, format_direction(sum.scene.up),
                          sum.scene.floor_estimated ? fmt::format(", floor {:.3f} m -> y = 0", sum.scene.floor_height)
                                                    : std::string()));
   }
 
   for (const auto& [what, path] : std::vector<std::pair<std::string, std::string>>{
            {"keypoints2d", P.keypoints2d}, {"openpose", P.openpose_dir}, {"keypoints3d", P.keypoints3d},
-           {"trc", P.trc}, {"motion", P.motion}, {"bvh", P.bvh}, {"summary", P.summary}})
+           {"trc", P.trc}, {"motion", P.motion}, {"bvh", P.bvh}, {"glb", P.glb}, {"summary", P.summary}})
     if (what == "summary" || fs::exists(path)) sum.outputs.emplace_back(what, path);
   write_file_atomic(P.summary, capture_summary_json(sum));
   return sum;

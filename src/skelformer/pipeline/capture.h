@@ -12,8 +12,9 @@
 //                (1 = solved from data, 0 = filled or held) and `frame_issue` [F] uint8 (FrameIssue codes).
 //                The 3D keypoints are low-pass filtered first (temporal_filter.h); frames without a person,
 //                with too few keypoints or with a poor fit are filled or held (gap_fill.h).
-//   export       motion.bvh (io/motion_bvh.h) in the export frame (io/export_frame.h) built from the scene:
-//                +Y up, the floor at y = 0 (export_capture_motion). motion.npz stays in the world frame.
+//   export       motion.bvh (io/motion_bvh.h) and motion.glb (io/motion_gltf.h: the skinned, animated mesh) in
+//                the export frame (io/export_frame.h) built from the scene: +Y up, the floor at y = 0
+//                (export_capture_motion). motion.npz stays in the world frame.
 // Then summary.json (CaptureSummary). `from` reruns from a stage with what `out_dir` holds; a stage that runs
 // first removes its own and the later stages' outputs and summary.json, so the folder never mixes two runs.
 #pragma once
@@ -79,7 +80,7 @@ struct CaptureOptions {
 
 /// The file names inside out_dir.
 struct CapturePaths {
-  std::string dir, keypoints2d, openpose_dir, keypoints3d, trc, motion, bvh, summary;
+  std::string dir, keypoints2d, openpose_dir, keypoints3d, trc, motion, bvh, glb, summary;
   explicit CapturePaths(const std::string& out_dir);
 };
 
@@ -97,8 +98,9 @@ std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body
 /// floor was estimated, the shift that puts it at y = 0.
 ExportFrame capture_export_frame(const CaptureScene& scene);
 
-/// The export step: `motion` on `body`, moved into the scene's export frame, as BVH at `path`.
+/// The export step: `motion` on `body`, moved into the scene's export frame, as BVH at `bvh_path` and, when
+/// `glb_path` is not empty, as a skinned, animated glb there.
 void export_capture_motion(const MotionSequence& motion, const BodyModel& body, const CaptureScene& scene,
-                           const std::string& path, double units_per_metre);
+                           const std::string& bvh_path, double units_per_metre, const std::string& glb_path = "");
 
 }  // namespace skelformer

@@ -79,7 +79,7 @@ TEST(CaptureEndToEnd, StaticTrialOpenPoseJson) {
   const CaptureSummary s = run_capture(o);
   std::printf("%s", format_capture_summary(s).c_str());
   const CapturePaths P(out.string());
-  for (const auto& f : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.summary})
+  for (const auto& f : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.glb, P.summary})
     EXPECT_TRUE(fs::is_regular_file(f)) << f;
   EXPECT_FALSE(fs::exists(P.openpose_dir));  // JSON input: no JSON copy
   for (const auto& e : fs::directory_iterator(out))  // no staged or temporary file is left
@@ -107,7 +107,15 @@ TEST(CaptureEndToEnd, StaticTrialOpenPoseJson) {
   EXPECT_TRUE(j["stages"]["solve"]["ran"].get<bool>());
   EXPECT_FALSE(j["stages"]["detect"]["ms_per_4_camera_frame"].is_null());
   EXPECT_EQ(j["outputs"]["bvh"], P.bvh);
+  EXPECT_EQ(j["outputs"]["glb"], P.glb);
   // The BVH is in the export frame: +Y up (cm), the floor at 0, so the pelvis stands about 0.9 m up.
+  const std::string glb = read_file(P.glb);  // a glTF binary: magic, version 2, its length in the header
+  ASSERT_GE(glb.size(), 12u);
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  EXPECT_EQ(glb[4], 2);
+  EXPECT_EQ(static_cast<size_t>(static_cast<uint8_t>(glb[8]) | static_cast<uint8_t>(glb[9]) << 8 |
+                                static_cast<uint8_t>(glb[10]) << 16 | static_cast<uint8_t>(glb[11]) << 24),
+            glb.size());
   const BvhMotion bvh = read_bvh(P.bvh);
   ASSERT_EQ(bvh.num_frames, 12);
   const double pelvis_y = bvh.values[1] / 100;  // the root's Yposition, frame 0
@@ -131,6 +139,7 @@ TEST(CaptureEndToEnd, StaticTrialOpenPoseJson) {
   EXPECT_FALSE(s3.stages[2].ran);
   EXPECT_EQ(s3.frames_valid, 12);
   EXPECT_TRUE(fs::is_regular_file(P.bvh));
+  EXPECT_TRUE(fs::is_regular_file(P.glb));
 
   // A missing input of --from is an error that names the file.
   fs::remove(P.keypoints3d);
@@ -200,7 +209,7 @@ TEST(CaptureEndToEnd, BalancingTrialVideos) {
   const CaptureSummary s = run_capture(o);
   std::printf("%s", format_capture_summary(s).c_str());
   const CapturePaths P(out.string());
-  for (const auto& f : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.summary})
+  for (const auto& f : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.glb, P.summary})
     EXPECT_TRUE(fs::is_regular_file(f)) << f;
   EXPECT_TRUE(fs::is_directory(P.openpose_dir));
   EXPECT_EQ(s.frames, 100);
