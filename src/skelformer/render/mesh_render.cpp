@@ -195,6 +195,122 @@ RenderResult render_meshes(const std::vector<MeshView>& meshes, const LookAtCame
   return out;
 }
 
+namespace {
+
+// Area-weighted vertex normals of float64 [V, 3] points and int64 [F, 3] faces.
+at::Tensor vertex_normals(const at::Tensor& v, const at::Tensor& f) {
+  auto tri = v.index({f.reshape(-1)}).reshape({-1, 3, 3});
+  auto fn = torch::cross(tri.select(1, 1) - tri.select(1, 0), tri.select(1, 2) - tri.select(1, 0), -1);
+  auto n = torch::zeros_like(v).index_add_(0, f.select(1, 0), fn).index_add_(0, f.select(1, 1), fn)
+               .index_add_(0, f.select(1, 2), fn);
+  return n / n.norm(2, -1, true).clamp_min(1e-20);
+}
+
+}  // namespace
+
+RenderResult render_projected_meshes(const std::vector<ProjectedMeshView>& meshes, const Image& background,
+                                     const OverlayRenderOptions& opt) {
+  SF_THROW_IF(background.width <= 0 || background.height <= 0 ||
+                  background.rgb.size() != static_cast<size_t>(background.width) * background.height * 3,
+              "render_projected_meshes: the background image is empty or inconsistent ({}x{}, {} bytes)",
+              background.width, background.height, background.rgb.size());
+  SF_THROW_IF(!(opt.alpha >= 0 && opt.alpha <= 1), "render_projected_meshes: alpha {} must be in [0, 1]", opt.alpha);
+  SF_THROW_IF(!(opt.znear > 0), "render_projected_meshes: znear {} must be > 0", opt.znear);
+  const int W = background.width, H = background.height;
+  RenderResult out;
+  out.image = background;
+  out.depth.assign(static_cast<size_t>(W) * H, std::numeric_limits<float>::infinity());
+  std::vector<std::array<uint8_t, 3>> color(static_cast<size_t>(W) * H);
+  const Vec3 light = normalized(opt.light_dir);
+  for (size_t mi = 0; mi < meshes.size(); ++mi) {
+    const auto& m = meshes[mi];
+    const std::string ctx = "render_projected_meshes: mesh " + std::to_string(mi);
+    check_shape(m.projected, {"V", 3}, "projected", ctx);
+    check_shape(m.faces, {"F", 3}, "faces", ctx);
+    SF_THROW_IF(m.faces.is_floating_point(), "{}: faces must be integer indices", ctx);
+    const at::Tensor pr = m.projected.detach().to(torch::kCPU, torch::kDouble).contiguous();
+    const at::Tensor fa = m.faces.detach().to(torch::kCPU, torch::kLong).contiguous();
+    const int64_t V = pr.size(0), F = fa.size(0);
+    if (F > 0) {
+      const int64_t lo = fa.min().item<int64_t>(), hi = fa.max().item<int64_t>();
+      SF_THROW_IF(lo < 0 || hi >= V, "{}: face indices span [{}, {}], expected [0, {}]", ctx, lo, hi, V - 1);
+    }
+    at::Tensor nrm, col;
+    if (m.camera_points.defined()) {
+      check_shape(m.camera_points, {V, 3}, "camera_points", ctx + " (one camera-frame point per vertex)");
+      nrm = vertex_normals(m.camera_points.detach().to(torch::kCPU, torch::kDouble).contiguous(), fa);
+    }
+    if (m.colors.defined()) {
+      check_shape(m.colors, {V, 3}, "colors", ctx + " (one RGB in [0,1] per vertex)");
+      col = m.colors.detach().to(torch::kCPU, torch::kDouble).clamp(0, 1).contiguous();
+    }
+    const double* p = pr.data_ptr<double>();
+    const int64_t* fp = fa.data_ptr<int64_t>();
+    const double* np = nrm.defined() ? nrm.data_ptr<double>() : nullptr;
+    const double* cp = col.defined() ? col.data_ptr<double>() : nullptr;
+    auto u = [&](int64_t i) { return p[3 * i]; };
+    auto v = [&](int64_t i) { return p[3 * i + 1]; };
+    auto z = [&](int64_t i) { return p[3 * i + 2]; };
+    for (int64_t t = 0; t < F; ++t) {
+      const int64_t a = fp[3 * t], b = fp[3 * t + 1], c = fp[3 * t + 2];
+      bool ok = true;
+      for (int64_t i : {a, b, c})
+        ok = ok && std::isfinite(u(i)) && std::isfinite(v(i)) && std::isfinite(z(i)) && z(i) >= opt.znear;
+      if (!ok) continue;
+      const double area = (u(b) - u(a)) * (v(c) - v(a)) - (v(b) - v(a)) * (u(c) - u(a));
+      if (std::abs(area) < 1e-12) continue;
+      const double umin = std::min({u(a), u(b), u(c)}), umax = std::max({u(a), u(b), u(c)});
+      const double vmin = std::min({v(a), v(b), v(c)}), vmax = std::max({v(a), v(b), v(c)});
+      if (umax < 0 || vmax < 0 || umin > W || vmin > H) continue;
+      const int x0 = std::max(0, static_cast<int>(std::floor(umin)));
+      const int x1 = std::min(W - 1, static_cast<int>(std::ceil(umax)));
+      const int y0 = std::max(0, static_cast<int>(std::floor(vmin)));
+      const int y1 = std::min(H - 1, static_cast<int>(std::ceil(vmax)));
+      Vec3 flat{0, 0, -1};
+      if (np) {
+        Vec3 na{np[3 * a], np[3 * a + 1], np[3 * a + 2]}, nb{np[3 * b], np[3 * b + 1], np[3 * b + 2]},
+            nc{np[3 * c], np[3 * c + 1], np[3 * c + 2]};
+        flat = normalized({na[0] + nb[0] + nc[0], na[1] + nb[1] + nc[1], na[2] + nb[2] + nc[2]});
+      }
+      for (int y = y0; y <= y1; ++y) {
+        const double py = y + 0.5;
+        for (int x = x0; x <= x1; ++x) {
+          const double px = x + 0.5;
+          const double w0 = ((u(b) - px) * (v(c) - py) - (v(b) - py) * (u(c) - px)) / area;
+          const double w1 = ((u(c) - px) * (v(a) - py) - (v(c) - py) * (u(a) - px)) / area;
+          const double w2 = 1.0 - w0 - w1;
+          if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+          const double zz = 1.0 / (w0 / z(a) + w1 / z(b) + w2 / z(c));
+          const size_t pix = static_cast<size_t>(y) * W + x;
+          if (zz >= out.depth[pix]) continue;
+          out.depth[pix] = static_cast<float>(zz);
+          const double b0 = w0 / z(a) * zz, b1 = w1 / z(b) * zz, b2 = w2 / z(c) * zz;
+          double shade = 1.0;
+          if (np) {
+            Vec3 n = flat;
+            if (opt.smooth)
+              n = normalized({b0 * np[3 * a] + b1 * np[3 * b] + b2 * np[3 * c],
+                              b0 * np[3 * a + 1] + b1 * np[3 * b + 1] + b2 * np[3 * c + 1],
+                              b0 * np[3 * a + 2] + b1 * np[3 * b + 2] + b2 * np[3 * c + 2]});
+            shade = opt.ambient + (1.0 - opt.ambient) * std::abs(dot(n, light));
+          }
+          for (int k = 0; k < 3; ++k) {
+            const double cc = cp ? b0 * cp[3 * a + k] + b1 * cp[3 * b + k] + b2 * cp[3 * c + k] : opt.base_color[k];
+            color[pix][k] = static_cast<uint8_t>(std::clamp(cc * shade * 255.0 + 0.5, 0.0, 255.0));
+          }
+        }
+      }
+    }
+  }
+  for (size_t pix = 0; pix < out.depth.size(); ++pix) {
+    if (!std::isfinite(out.depth[pix])) continue;
+    uint8_t* q = out.image.rgb.data() + 3 * pix;
+    for (int k = 0; k < 3; ++k)
+      q[k] = static_cast<uint8_t>(std::clamp(opt.alpha * color[pix][k] + (1.0 - opt.alpha) * q[k] + 0.5, 0.0, 255.0));
+  }
+  return out;
+}
+
 LookAtCamera front_camera(const at::Tensor& vertices, double aspect, double fov_y_deg, double margin) {
   Box b = bounding_box(vertices);
   return camera_at(b, fit_distance(b, aspect, fov_y_deg, margin), fov_y_deg);

@@ -65,6 +65,35 @@ struct RenderResult {
 /// Rasterises the meshes (all in one z-buffer) seen from `cam`. Throws Error for bad shapes or indices.
 RenderResult render_meshes(const std::vector<MeshView>& meshes, const LookAtCamera& cam, const RenderOptions& opt);
 
+/// A mesh the caller has already projected (any camera model, distortion included): per vertex the pixel (u, v)
+/// in the convention above (pixel (i, j) covers [i, i+1) x [j, j+1)) and the camera-frame depth z (metres, > 0 in
+/// front of the camera), `projected` [V, 3] = (u, v, z). `camera_points` [V, 3]: the vertices in the camera frame
+/// (x right, y down, z forward; metres), used only for the Lambert shading normals; undefined gives an unshaded
+/// (ambient + full light) colour. faces [F, 3] int64; colors [V, 3] in [0, 1] or undefined (base_color).
+struct ProjectedMeshView {
+  at::Tensor projected;
+  at::Tensor faces;
+  at::Tensor camera_points;
+  at::Tensor colors;
+};
+
+struct OverlayRenderOptions {
+  std::array<double, 3> base_color{0.55, 0.75, 1.0};  // RGB in [0, 1]
+  double alpha = 0.5;                                 // 1 = opaque mesh, 0 = background only
+  double ambient = 0.25;                              // shade = ambient + (1 - ambient) * |n . l|
+  std::array<double, 3> light_dir{0.0, 0.0, -1.0};    // towards the light, camera frame (-z = to the camera)
+  bool smooth = true;                                 // interpolate vertex normals (else flat per face)
+  double znear = 0.01;                                // triangles with a vertex nearer than this (or NaN) are skipped
+};
+
+/// Rasterises the projected meshes into one z-buffer (perspective-correct: screen-space barycentrics weighted
+/// by 1/z) and blends the nearest surface over `background`: out = alpha * shaded + (1 - alpha) * background at
+/// covered pixels, the background elsewhere; only the nearest surface of a pixel is blended, so hidden parts of
+/// the mesh do not show through. The result has the background's size; depth is camera z (+inf where nothing
+/// was drawn). Throws Error for bad shapes, indices or options.
+RenderResult render_projected_meshes(const std::vector<ProjectedMeshView>& meshes, const Image& background,
+                                     const OverlayRenderOptions& opt = {});
+
 /// A front camera (looking along -z from +z, y up) framing the axis-aligned box [lo, hi] of vertices [V, 3]
 /// with `margin` (fraction of the size) around it, for an image of aspect width/height.
 LookAtCamera front_camera(const at::Tensor& vertices, double aspect, double fov_y_deg = 35.0,

@@ -162,6 +162,98 @@ TEST(MeshRender, FrontCameraAndPanelsFrameTheMeshes) {
   EXPECT_THROW(hstack({Image(10, 10), Image(10, 11)}), Error);
 }
 
+// A square [x0, x1) x [y0, y1) pixels at camera depth z as two triangles (u, v, z), and its camera-frame points
+// (a plane facing the camera, so Lambert with the light at the camera gives full light).
+ProjectedMeshView projected_quad(double x0, double y0, double x1, double y1, double z) {
+  const double f = 100.0;  // for the camera points: any focal length gives the same plane orientation
+  std::vector<double> p = {x0, y0, z, x1, y0, z, x1, y1, z, x0, y1, z};
+  std::vector<double> c;
+  for (int i = 0; i < 4; ++i) {
+    c.push_back((p[3 * i] - 100) / f * z);
+    c.push_back((p[3 * i + 1] - 100) / f * z);
+    c.push_back(z);
+  }
+  ProjectedMeshView m;
+  m.projected = torch::tensor(p, torch::kDouble).reshape({4, 3});
+  m.camera_points = torch::tensor(c, torch::kDouble).reshape({4, 3});
+  m.faces = torch::tensor(std::vector<int64_t>{0, 1, 2, 0, 2, 3}, torch::kLong).reshape({2, 3});
+  return m;
+}
+
+TEST(ProjectedRender, QuadCoversItsPixelsAndBlendsWithAlpha) {
+  Image bg(40, 30, {0, 0, 200});
+  OverlayRenderOptions o;
+  o.base_color = {1.0, 1.0, 1.0};
+  o.alpha = 0.5;
+  o.ambient = 0.25;
+  const auto r = render_projected_meshes({projected_quad(10, 5, 20, 15, 2.0)}, bg, o);
+  ASSERT_EQ(r.image.width, 40);
+  ASSERT_EQ(r.image.height, 30);
+  int covered = 0;
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      const bool inside = x >= 10 && x < 20 && y >= 5 && y < 15;  // pixel centres inside the square
+      EXPECT_EQ(std::isfinite(r.depth[y * 40 + x]), inside) << x << "," << y;
+      const uint8_t* p = r.image.at(x, y);
+      if (inside) {
+        ++covered;
+        EXPECT_NEAR(r.depth[y * 40 + x], 2.0, 1e-6);
+        // Facing the light: shade 1, white over (0, 0, 200) at alpha 0.5.
+        EXPECT_NEAR(p[0], 128, 1);
+        EXPECT_NEAR(p[1], 128, 1);
+        EXPECT_NEAR(p[2], 228, 1);
+      } else {
+        EXPECT_EQ(p[0], 0);
+        EXPECT_EQ(p[1], 0);
+        EXPECT_EQ(p[2], 200);
+      }
+    }
+  EXPECT_EQ(covered, 100);
+  // The background is not modified in place.
+  EXPECT_EQ(bg.at(15, 10)[0], 0);
+}
+
+TEST(ProjectedRender, NearestSurfaceWinsAndOnlyItIsBlended) {
+  Image bg(40, 30, {0, 0, 0});
+  OverlayRenderOptions o;
+  o.alpha = 1.0;
+  ProjectedMeshView red = projected_quad(5, 5, 25, 25, 3.0), green = projected_quad(15, 10, 35, 20, 1.5);
+  red.colors = torch::tensor({1.0, 0.0, 0.0}, torch::kDouble).repeat({4, 1});
+  green.colors = torch::tensor({0.0, 1.0, 0.0}, torch::kDouble).repeat({4, 1});
+  for (const auto& order : {std::vector<ProjectedMeshView>{red, green}, std::vector<ProjectedMeshView>{green, red}}) {
+    const auto r = render_projected_meshes(order, bg, o);
+    EXPECT_EQ(r.image.at(20, 15)[1], 255);  // the overlap: green is nearer
+    EXPECT_EQ(r.image.at(20, 15)[0], 0);
+    EXPECT_NEAR(r.depth[15 * 40 + 20], 1.5, 1e-6);
+    EXPECT_EQ(r.image.at(8, 8)[0], 255);  // red alone
+    EXPECT_EQ(r.image.at(30, 12)[1], 255);  // green alone
+  }
+  // Semi-transparent: the hidden red surface does not show through the green one.
+  o.alpha = 0.5;
+  const auto r = render_projected_meshes({red, green}, bg, o);
+  EXPECT_EQ(r.image.at(20, 15)[0], 0);
+  EXPECT_NEAR(r.image.at(20, 15)[1], 128, 1);
+}
+
+TEST(ProjectedRender, SkipsTrianglesBehindTheCameraAndRejectsBadInput) {
+  Image bg(20, 20, {10, 20, 30});
+  auto behind = projected_quad(2, 2, 18, 18, -1.0);
+  auto r = render_projected_meshes({behind}, bg, {});
+  for (float d : r.depth) EXPECT_FALSE(std::isfinite(d));
+  EXPECT_EQ(r.image.rgb, bg.rgb);
+  auto nan = projected_quad(2, 2, 18, 18, 1.0);
+  nan.projected[1][0] = NAN;  // a vertex that did not project: its triangle is skipped, the other one drawn
+  r = render_projected_meshes({nan}, bg, {});
+  EXPECT_FALSE(std::isfinite(r.depth[3 * 20 + 15]));  // upper-right half: triangle (0, 1, 2) holds the NaN
+  EXPECT_TRUE(std::isfinite(r.depth[15 * 20 + 3]));    // lower-left half: triangle (0, 2, 3)
+  auto bad = projected_quad(2, 2, 18, 18, 1.0);
+  bad.faces = torch::tensor(std::vector<int64_t>{0, 1, 4}, torch::kLong).reshape({1, 3});
+  EXPECT_THROW(render_projected_meshes({bad}, bg, {}), Error);
+  OverlayRenderOptions o;
+  o.alpha = 1.5;
+  EXPECT_THROW(render_projected_meshes({projected_quad(2, 2, 18, 18, 1.0)}, bg, o), Error);
+}
+
 TEST(Overlay, DrawsPointsAndEdgesAndSkipsUnseen) {
   Image img(64, 48);
   auto pts = torch::tensor({{10.0, 10.0}, {50.0, 10.0}, {30.0, 40.0}});
