@@ -1,4 +1,5 @@
-// skelformer capture: videos or 2D keypoints + calibration -> 3D keypoints -> SMPL+H motion -> BVH, in one folder.
+// skelformer capture: videos or 2D keypoints + calibration -> 3D keypoints -> SMPL+H motion -> BVH and glb, in one
+// folder; with --overlay the fitted body drawn on the videos.
 #include <cstdio>
 
 #include "command.h"
@@ -15,7 +16,8 @@ namespace {
 int run_capture_command(const std::vector<std::string>& args) {
   CLI::App app{"The whole capture: videos (or 2D keypoints) from calibrated cameras -> detect -> triangulate -> "
                "filter -> solve -> export.\nWrites into --out: keypoints2d.npz, openpose/ (with --videos), "
-               "keypoints3d.npz, keypoints3d.trc, motion.npz, motion.bvh, summary.json (docs/capture.md).",
+               "keypoints3d.npz, keypoints3d.trc, motion.npz, motion.bvh, motion.glb, summary.json and with --overlay "
+               "overlay/ (docs/capture.md).",
                "skelformer capture"};
   CaptureOptions o;
   std::string from = "detect", model = "full", hand_model = "full", models, selection = "combinations";
@@ -80,6 +82,13 @@ int run_capture_command(const std::vector<std::string>& args) {
   app.add_option("--up", o.up, "world up direction: auto (cameras and body), +x, -x, +y, -y, +z, -z")
       ->check(CLI::IsMember({"auto", "+x", "-x", "+y", "-y", "+z", "-z"}))->capture_default_str();
   app.add_flag("--floor,!--no-floor", o.estimate_floor, "estimate the floor height from the feet (default on)");
+  // overlay
+  app.add_option("--overlay", o.overlay.every, "draw the fitted body on every N-th frame of each video: "
+                 "overlay/<camera>_<frame>.png (needs --videos; 0 = off)")->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_flag("--overlay-video", o.overlay.video, "with --overlay: also overlay/<camera>.mp4 of those frames");
+  app.add_option("--overlay-alpha", o.overlay.alpha, "the overlaid body's opacity")->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
 
   o.from = parse_capture_stage(from);
@@ -91,6 +100,10 @@ int run_capture_command(const std::vector<std::string>& args) {
     SF_THROW_IF(o.layout.empty(), "capture --keypoints2d: --layout is required (e.g. body25b, coco17)");
     get_layout(o.layout);  // an unknown layout fails here, listing the known ones
   }
+  SF_THROW_IF(o.overlay.every > 0 && o.videos.empty(), "capture --overlay draws the body on the camera videos: it "
+              "needs --videos (2D keypoint files carry no images){}", o.from > CaptureStage::kDetect
+              ? "; with --from a later stage, give the videos of the capture again" : "");
+  SF_THROW_IF(o.overlay.video && o.overlay.every == 0, "capture --overlay-video: give --overlay N too");
   o.triangulation.selection = parse_view_selection(selection);
   o.filter = !no_filter;
   o.require_legs = !legs_optional;
@@ -110,6 +123,6 @@ int run_capture_command(const std::vector<std::string>& args) {
 }
 
 }  // namespace
-SF_REGISTER_COMMAND("capture", "videos or 2D keypoints + calibration -> 3D keypoints -> SMPL+H motion -> BVH (all stages)",
+SF_REGISTER_COMMAND("capture", "videos or 2D keypoints + calibration -> 3D keypoints -> SMPL+H motion -> BVH, glb (all stages)",
                     run_capture_command);
 }  // namespace skelformer::cli

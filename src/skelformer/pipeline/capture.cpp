@@ -56,6 +56,7 @@ CapturePaths::CapturePaths(const std::string& out_dir) : dir(out_dir) {
   motion = (d / "motion.npz").string();
   bvh = (d / "motion.bvh").string();
   glb = (d / "motion.glb").string();
+  overlay_dir = (d / "overlay").string();
   summary = (d / "summary.json").string();
 }
 
@@ -260,6 +261,7 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   if (from <= CaptureStage::kSolve) remove_output(P.motion);
   remove_output(P.bvh);
   remove_output(P.glb);
+  remove_output(P.overlay_dir);
 
   CalibrationReadOptions copt;
   copt.units = opt.calibration_units;
@@ -276,6 +278,7 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   stage("triangulate", true);
   stage("solve", false);
   stage("export", false);
+  if (opt.overlay.every > 0 && !opt.videos.empty()) stage("overlay", true);
 
   // ---- detect (or read the 2D files) ----
   MultiViewKeypoints2D kp2;
@@ -465,9 +468,21 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
                                                    : std::string()));
   }
 
+  // ---- overlay ----
+  if (opt.overlay.every > 0 && opt.videos.empty()) {
+    log_warn("capture --overlay: no videos to draw on (the input is 2D keypoint files); no overlay written");
+  } else if (opt.overlay.every > 0) {
+    const auto t0 = Clock::now();
+    const auto files = write_capture_overlays(cameras, opt.videos, motion, the_body(), P.overlay_dir, opt.overlay);
+    stage_at(4).ran = true;
+    stage_at(4).seconds = since(t0);
+    log_info(fmt::format("capture: wrote {} overlay files into {}", files.size(), P.overlay_dir));
+  }
+
   for (const auto& [what, path] : std::vector<std::pair<std::string, std::string>>{
            {"keypoints2d", P.keypoints2d}, {"openpose", P.openpose_dir}, {"keypoints3d", P.keypoints3d},
-           {"trc", P.trc}, {"motion", P.motion}, {"bvh", P.bvh}, {"glb", P.glb}, {"summary", P.summary}})
+           {"trc", P.trc}, {"motion", P.motion}, {"bvh", P.bvh}, {"glb", P.glb}, {"overlay", P.overlay_dir},
+           {"summary", P.summary}})
     if (what == "summary" || fs::exists(path)) sum.outputs.emplace_back(what, path);
   write_file_atomic(P.summary, capture_summary_json(sum));
   return sum;

@@ -15,6 +15,8 @@
 //   export       motion.bvh (io/motion_bvh.h) and motion.glb (io/motion_gltf.h: the skinned, animated mesh) in
 //                the export frame (io/export_frame.h) built from the scene: +Y up, the floor at y = 0
 //                (export_capture_motion). motion.npz stays in the world frame.
+//   overlay      with overlay.every > 0 and videos: overlay/<camera>_<frame>.png, the fitted mesh over every
+//                every-th video frame of each camera (capture_overlay.h), and <camera>.mp4 with overlay.video.
 // Then summary.json (CaptureSummary). `from` reruns from a stage with what `out_dir` holds; a stage that runs
 // first removes its own and the later stages' outputs and summary.json, so the folder never mixes two runs.
 #pragma once
@@ -28,6 +30,7 @@
 #include "skelformer/detect/wholebody_detector.h"
 #include "skelformer/io/export_frame.h"
 #include "skelformer/io/motion_io.h"
+#include "skelformer/pipeline/capture_overlay.h"
 #include "skelformer/pipeline/capture_scene.h"
 #include "skelformer/pipeline/capture_summary.h"
 #include "skelformer/pipeline/gap_fill.h"
@@ -76,11 +79,13 @@ struct CaptureOptions {
   std::string up = "auto";                // auto | +-x | +-y | +-z
   bool estimate_floor = true;
   double bvh_units_per_metre = 100.0;
+
+  CaptureOverlayOptions overlay;          // every > 0: draw the body on the videos (needs `videos`)
 };
 
 /// The file names inside out_dir.
 struct CapturePaths {
-  std::string dir, keypoints2d, openpose_dir, keypoints3d, trc, motion, bvh, glb, summary;
+  std::string dir, keypoints2d, openpose_dir, keypoints3d, trc, motion, bvh, glb, overlay_dir, summary;
   explicit CapturePaths(const std::string& out_dir);
 };
 
