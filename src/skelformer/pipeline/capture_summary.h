@@ -13,7 +13,7 @@
 namespace skelformer {
 
 struct CaptureStageTiming {
-  std::string stage;        // detect | triangulate | solve | export
+  std::string stage;        // detect | triangulate | solve | export | overlay (only with the overlay)
   bool ran = false;         // false: its outputs were read from the folder (--from)
   double seconds = 0;       // wall time of the stage, file reading and writing included
   bool per_camera = false;  // its cost grows with the number of cameras (detect, triangulate)

@@ -22,6 +22,7 @@
 #include "skelformer/io/keypoints3d_io.h"
 #include "skelformer/io/motion_io.h"
 #include "skelformer/io/trc_io.h"
+#include "skelformer/io/video_io.h"
 
 namespace fs = std::filesystem;
 
@@ -206,12 +207,32 @@ TEST(CaptureEndToEnd, BalancingTrialVideos) {
   o.out_dir = out.string();
   o.weights_path = resolve_weights_path("", SKELFORMER_SOURCE_DIR);
   o.detector.models_dir = models.string();
+  o.overlay.every = 1000;  // one overlay frame (frame 0) per camera
   const CaptureSummary s = run_capture(o);
   std::printf("%s", format_capture_summary(s).c_str());
   const CapturePaths P(out.string());
   for (const auto& f : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.glb, P.summary})
     EXPECT_TRUE(fs::is_regular_file(f)) << f;
   EXPECT_TRUE(fs::is_directory(P.openpose_dir));
+  // The overlay: one PNG per camera at the video's size (portrait, 1080 or 1088 x 1920), read from its IHDR chunk.
+  for (int c = 1; c <= 4; ++c) {
+    const VideoReader video(o.videos[c - 1]);
+    const fs::path png = fs::path(P.overlay_dir) / fmt::format("cam0{}_000000.png", c);
+    ASSERT_TRUE(fs::is_regular_file(png)) << png;
+    const std::string b = read_file(png.string());
+    ASSERT_GE(b.size(), 24u);
+    EXPECT_EQ(b.substr(1, 3), "PNG");
+    auto be32 = [&](size_t i) {
+      return static_cast<uint32_t>(static_cast<uint8_t>(b[i])) << 24 | static_cast<uint32_t>(static_cast<uint8_t>(b[i + 1])) << 16 |
+             static_cast<uint32_t>(static_cast<uint8_t>(b[i + 2])) << 8 | static_cast<uint32_t>(static_cast<uint8_t>(b[i + 3]));
+    };
+    EXPECT_EQ(be32(16), static_cast<uint32_t>(video.width())) << png;
+    EXPECT_EQ(be32(20), static_cast<uint32_t>(video.height())) << png;
+    EXPECT_EQ(video.height(), 1920);
+  }
+  EXPECT_EQ(std::distance(fs::directory_iterator(P.overlay_dir), fs::directory_iterator()), 4);
+  ASSERT_EQ(s.stages.size(), 5u);
+  EXPECT_TRUE(s.stages[4].ran);
   EXPECT_EQ(s.frames, 100);
   EXPECT_GE(s.frames_valid, 85);  // 90 of 100 on this trial (docs/capture.md)
   expect_sensible_body(P, s);
