@@ -9,7 +9,10 @@
 #include "skelformer/io/motion_bvh.h"
 #include "skelformer/io/motion_gltf.h"
 #include "skelformer/io/motion_io.h"
+#include "skelformer/io/motion_keypoints.h"
 #include "skelformer/io/motion_obj.h"
+#include "skelformer/io/trc_io.h"
+#include "skelformer/keypoints/layout.h"
 
 namespace skelformer::cli {
 namespace {
@@ -20,10 +23,14 @@ int run_export(const std::vector<std::string>& args) {
   std::string result, out, format = "bvh", body_name = "default", units = "cm", up = "auto";
   bool floor = true;
   app.add_option("--result", result, "IK results or AMASS npz (poses, betas, trans, mocap_framerate)")->required();
-  app.add_option("--format", format, "bvh: one file; glb: skinned, animated glTF binary; obj: one mesh per frame")
-      ->check(CLI::IsMember({"bvh", "glb", "obj"}))
+  app.add_option("--format", format,
+                 "bvh: one file; glb: skinned, animated glTF binary; trc: the body's keypoints as OpenSim markers "
+                 "(Pose2Sim names); obj: one mesh per frame")
+      ->check(CLI::IsMember({"bvh", "glb", "trc", "obj"}))
       ->capture_default_str();
-  app.add_option("--out", out, "output file (bvh, glb) or folder (obj)")->required();
+  app.add_option("--out", out, "output file (bvh, glb, trc) or folder (obj)")->required();
+  std::string layout = "wholebody65";
+  app.add_option("--layout", layout, "trc: the keypoint layout of the body's regressor to write")->capture_default_str();
   app.add_option("--body", body_name, "body model whose skeleton and shape space the poses use: 'default' or an npz")
       ->capture_default_str();
   app.add_option("--up", up,
@@ -57,6 +64,14 @@ int run_export(const std::vector<std::string>& args) {
     log_info(fmt::format("export: wrote {} ({} joints, {} vertices, {} frames at {:g} fps, metres, +Y up; plain "
                          "LBS, no pose blend shapes)", out, body.num_joints(), body.num_vertices(),
                          exported.num_frames(), motion.fps));
+  } else if (format == "trc") {
+    auto k = motion_keypoints(exported, body, layout);
+    TrcWriteOptions o;
+    o.axes = TrcAxes::kYUp;  // the export frame is already OpenSim's Y up
+    o.pose2sim_names = true;
+    write_trc(out, k, get_layout(layout).names, o);
+    log_info(fmt::format("export: wrote {} ({} markers of '{}', {} frames at {:g} fps, metres, +Y up)", out,
+                         k.num_keypoints, layout, k.frames, motion.fps));
   } else {
     auto paths = write_obj_sequence(out, exported, body);
     log_info(fmt::format("export: wrote {} OBJ files to {} ({} .. {}; metres, +Y up)", paths.size(), out,
@@ -66,5 +81,5 @@ int run_export(const std::vector<std::string>& args) {
 }
 
 }  // namespace
-SF_REGISTER_COMMAND("export", "IK results npz -> BVH, glb or OBJ sequence for animation tools", run_export);
+SF_REGISTER_COMMAND("export", "IK results npz -> BVH, glb, TRC or OBJ sequence for animation tools", run_export);
 }  // namespace skelformer::cli
