@@ -10,6 +10,7 @@
 
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
+#include "skelformer/io/export_frame.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
@@ -64,15 +65,6 @@ const std::vector<std::string> kSoles = {"left_heel", "right_heel", "left_big_to
 const std::vector<std::string> kAnkles = {"left_ankle", "right_ankle"};
 
 }  // namespace
-
-at::Tensor parse_up_direction(const std::string& s) {
-  static const std::vector<std::pair<std::string, Eigen::Vector3d>> axes = {
-      {"+x", {1, 0, 0}}, {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}}, {"-y", {0, -1, 0}}, {"+z", {0, 0, 1}},
-      {"-z", {0, 0, -1}}, {"x", {1, 0, 0}}, {"y", {0, 1, 0}}, {"z", {0, 0, 1}}};
-  for (const auto& [name, v] : axes)
-    if (s == name) return to_tensor(v);
-  SF_THROW("--up: '{}' (expected auto, +x, -x, +y, -y, +z or -z)", s);
-}
 
 at::Tensor camera_up_direction(const std::vector<Camera>& cameras) {
   Eigen::Vector3d s = Eigen::Vector3d::Zero();
@@ -134,7 +126,8 @@ CaptureScene estimate_capture_scene(const std::vector<Camera>& cameras, const Ke
   s.camera_up = camera_up_direction(cameras);
   s.body_up = body_up_direction(keypoints);
   if (up_flag != "auto") {
-    s.up = parse_up_direction(up_flag);
+    const auto a = parse_up_axis(up_flag, "--up");  // io/export_frame.h: the same axis names as `export --up`
+    s.up = torch::tensor({a[0], a[1], a[2]}, torch::kDouble);
     s.up_source = "--up " + up_flag;
   } else {
     Eigen::Vector3d u;

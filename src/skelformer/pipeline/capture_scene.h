@@ -39,9 +39,6 @@ struct CaptureScene {
   at::Tensor camera_up, body_up;
 };
 
-/// "+z" -> (0, 0, 1) etc.; throws Error for anything but auto handled elsewhere and +-x, +-y, +-z.
-at::Tensor parse_up_direction(const std::string& s);
-
 /// The cameras' mean up direction (unit [3] float64); undefined without cameras.
 at::Tensor camera_up_direction(const std::vector<Camera>& cameras);
 /// The mean feet-to-head direction of the keypoints (unit [3] float64); undefined when fewer than 3 frames

@@ -164,7 +164,7 @@ TEST(CaptureScene, UpFromCamerasAndBodyIsSnappedToTheAxis) {
   EXPECT_EQ(format_direction(given.up), "-y");
   EXPECT_EQ(given.floor_height, 0.0);
   EXPECT_FALSE(given.floor_estimated);
-  EXPECT_THROW(parse_up_direction("up"), Error);
+  EXPECT_THROW(estimate_capture_scene(tilted, k, "up", true), Error);
 
   // A Y-up world: cameras and body agree on +y.
   std::vector<Camera> yup = ring_of_cameras(3);
