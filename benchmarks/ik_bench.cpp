@@ -7,11 +7,11 @@
 
 #include "skelformer/body/body.h"
 #include "skelformer/body/default_body.h"
-#include "skelformer/ik/ik_benchmark.h"
-#include "skelformer/ik/pose_prior.h"
-#include "skelformer/ik/pose_refine.h"
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/fit/pose_refine.h"
+#include "skelformer/ik/skeletal_transformer.h"
 #include "skelformer/ik/skelformer_options.h"
+#include "skelformer/train/ik_benchmark.h"
+#include "skelformer/train/pose_statistics.h"
 
 namespace {
 

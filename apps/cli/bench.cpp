@@ -3,9 +3,9 @@
 
 #include "command.h"
 #include "skelformer/core/check.h"
-#include "skelformer/ik/ik_benchmark.h"
 #include "skelformer/ik/skelformer_options.h"
 #include "skelformer/io/body_model_io.h"
+#include "skelformer/train/ik_benchmark.h"
 
 namespace skelformer::cli {
 namespace {

@@ -36,7 +36,7 @@ void print_info(const BodyModel& m) {
   std::printf("faces      %lld\n", (long long)m.num_faces());
   std::printf("joints     %lld\n", (long long)m.num_joints());
   std::printf("betas      %lld shape components\n", (long long)m.num_betas());
-  const bool pose_correctives = m.posedirs.defined() && m.posedirs.abs().max().item<double>() > 0;
+  const bool pose_correctives = m.has_pose_correctives();
   std::printf("posedirs   %s\n", pose_correctives ? "pose correctives present" : "all zero (plain LBS)");
   std::printf("memory     %.1f MiB (float32 arrays)\n", double(model_bytes(m)) / (1024.0 * 1024.0));
   if (m.keypoint_regressors.empty()) std::printf("regressors none\n");

@@ -10,19 +10,19 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "skelformer/body/family_skeleton.h"
 #include "skelformer/core/check.h"
+#include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/body/family_skeleton.h"
-#include "skelformer/core/file_io.h"
-#include "skelformer/ik/bvh_retarget.h"
-#include "skelformer/ik/motion_refit.h"
-#include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/solver.h"
 #include "skelformer/ik/weights.h"
 #include "skelformer/io/body_model_io.h"
 #include "skelformer/io/bvh_io.h"
 #include "skelformer/io/motion_io.h"
+#include "skelformer/train/bvh_retarget.h"
+#include "skelformer/train/motion_refit.h"
+#include "skelformer/train/pose_data.h"
 
 namespace skelformer::cli {
 namespace {

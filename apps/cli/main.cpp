@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "command.h"
+#include "skelformer/core/allocator.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 
@@ -54,6 +55,7 @@ void init_threads() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  skelformer::keep_freed_memory();  // before any thread starts: tensor temporaries reuse the heap
   init_threads();
   if (argc < 2) {
     usage(stderr);

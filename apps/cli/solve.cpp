@@ -116,6 +116,7 @@ int run_solve(const std::vector<std::string>& args) {
                                           : std::string()));
     }
   }
+  const auto t_write = std::chrono::steady_clock::now();
   if (format == "json") {
     write_file_atomic(out, results_json(r, k.fps, vertices));
   } else {
@@ -131,7 +132,8 @@ int run_solve(const std::vector<std::string>& args) {
     m.gender = "neutral";
     write_amass_npz(out, m);
   }
-  log_info(fmt::format("solve: wrote {}", out));
+  log_info(fmt::format("solve: wrote {} in {:.2f} s", out,
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_write).count()));
   return 0;
 }
 

@@ -5,12 +5,12 @@
 #include "command.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
-#include "skelformer/ik/evaluation.h"
-#include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/skelformer_options.h"
-#include "skelformer/ik/trainer.h"
 #include "skelformer/ik/weights.h"
 #include "skelformer/io/body_model_io.h"
+#include "skelformer/train/evaluation.h"
+#include "skelformer/train/pose_data.h"
+#include "skelformer/train/trainer.h"
 
 namespace skelformer::cli {
 namespace {

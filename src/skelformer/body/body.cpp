@@ -125,7 +125,7 @@ BodyOutput forward(const BodyModel& m, const at::Tensor& rotations, const at::Te
   // Pose blend shapes, unless the basis is all zero (the default body has none): checking costs one pass over
   // posedirs, worth it only when the product it saves is larger (B rows instead of one).
   bool blend = opt.pose_blendshapes && J > 1;
-  if (blend && B >= 16) blend = m.posedirs.abs().max().item<double>() > 0;
+  if (blend && B >= 16) blend = m.has_pose_correctives();
   if (blend) {
     const int64_t P = 9 * (J - 1);
     v_posed = v_shaped + at::matmul(pose_feature(R), like(m.posedirs, R).reshape({V * 3, P}).t());

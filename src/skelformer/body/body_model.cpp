@@ -1,5 +1,7 @@
 #include "skelformer/body/body_model.h"
 
+#include <cmath>
+
 #include <torch/torch.h>
 
 #include "skelformer/core/check.h"
@@ -37,7 +39,12 @@ namespace {
 void check_finite(const at::Tensor& t, const std::string& what, const char* name) {
   SF_THROW_IF(!t.is_floating_point(), "{}: {} must be a floating-point tensor, got {}", what, name,
               std::string(c10::toString(t.scalar_type())));
-  SF_THROW_IF(!at::isfinite(t).all().item<bool>(), "{}: {} contains NaN or Inf", what, name);
+  if (t.numel() == 0) return;
+  // Finite iff its smallest and largest entries are (both reductions propagate NaN): two passes over the data
+  // without the bool tensor of isfinite(), which for the default body's 38 MB of pose correctives was most of
+  // the start-up's validation.
+  const double lo = t.amin().item<double>(), hi = t.amax().item<double>();
+  SF_THROW_IF(!std::isfinite(lo) || !std::isfinite(hi), "{}: {} contains NaN or Inf", what, name);
 }
 
 }  // namespace
@@ -81,6 +88,11 @@ void BodyModel::validate(const std::string& what) const {
                 "{}: keypoint regressor '{}' has {} names for {} rows", ctx, layout, reg.names.size(),
                 reg.matrix.size(0));
   }
+}
+
+bool BodyModel::has_pose_correctives() const {
+  return posedirs.defined() && posedirs.numel() > 0 &&
+         (posedirs.amax().item<double>() != 0 || posedirs.amin().item<double>() != 0);
 }
 
 BodyModel BodyModel::to(at::Device dev) const {

@@ -51,6 +51,10 @@ struct BodyModel {
   /// wrong ranks, V/J/S mismatches, parents out of order, faces out of range, NaN.
   void validate(const std::string& what) const;
 
+  /// True when posedirs has a non-zero entry (the default body has none). Two reductions over posedirs
+  /// without a temporary the size of posedirs.
+  bool has_pose_correctives() const;
+
   /// A copy with every tensor on `device` (e.g. at::kCUDA).
   BodyModel to(at::Device device) const;
   at::Device device() const;

@@ -165,9 +165,11 @@ std::string inflate_raw(const std::string& in, size_t offset, size_t csize, size
   return out;
 }
 
+// Z_BEST_SPEED: on float arrays (a 4,097-frame solve result, 8 MB) level 1 writes 5 % more bytes than zlib's
+// default level 6 in a quarter of the time (0.24 against 0.98 s), and the writing was a fifth of `solve`.
 std::string deflate_raw(const std::string& in) {
   z_stream zs{};
-  SF_CHECK(deflateInit2(&zs, 6, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) == Z_OK);
+  SF_CHECK(deflateInit2(&zs, Z_BEST_SPEED, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) == Z_OK);
   std::string out(deflateBound(&zs, in.size()), '\0');
   zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
   zs.avail_in = static_cast<uInt>(in.size());

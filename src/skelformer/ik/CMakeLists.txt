@@ -1,9 +1,10 @@
-# sf_ik: the skeletal transformer (paper Sec. 3.2-3.5): network, pose data (retargeting, synthetic poses,
-# mirroring, mean pose), training, inference (`skelformer solve`) and evaluation.
+# sf_ik: the skeletal transformer (paper Sec. 3.2-3.5): the network and its options, the canonical input frame,
+# mirroring, the weights files, and inference (`skelformer solve`: the network, then sf_fit's fits).
+# Training, pose data and evaluation are in sf_train.
 sf_module_sources(SF_IK_SOURCES)
 sf_add_library(NAME ik SOURCES ${SF_IK_SOURCES}
-  DEPS sf_core_torch sf_geometry sf_keypoints sf_body sf_io
-  PRIVATE_DEPS nlohmann_json::nlohmann_json TORCH)
+  DEPS sf_fit sf_core_torch sf_geometry sf_keypoints sf_body
+  PRIVATE_DEPS nlohmann_json::nlohmann_json Eigen3::Eigen TORCH)
 sf_add_module_tests(MODULE ik TIMEOUT 300 DEPS sf_ik)
 # The fused attention kernel (Eigen, header-only) is compiled for the build machine's CPU: with AVX2/FMA it runs
 # twice as fast as with the x86-64 baseline. The project is built where it runs (README), so this is safe;

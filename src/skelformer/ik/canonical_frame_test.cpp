@@ -5,7 +5,7 @@
 
 #include "skelformer/body/family_skeleton.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/ik/skeletal_transformer.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {

@@ -2,16 +2,17 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/core/tensor_npy.h"
+#include "skelformer/fit/pose_refine.h"
+#include "skelformer/fit/sequence_fit.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
-#include "skelformer/ik/pose_refine.h"
-#include "skelformer/ik/sequence_fit.h"
+#include "skelformer/ik/mirroring.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
@@ -103,7 +104,10 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   auto clock = std::chrono::steady_clock::now();
   auto lap = [&](const char* stage) {
     const auto now = std::chrono::steady_clock::now();
-    r.stage_seconds.emplace_back(stage, std::chrono::duration<double>(now - clock).count());
+    const double sec = std::chrono::duration<double>(now - clock).count();
+    auto same = std::find_if(r.stage_seconds.begin(), r.stage_seconds.end(), [&](const auto& p) { return p.first == stage; });
+    if (same != r.stage_seconds.end()) same->second += sec;  // a stage that runs twice (the root fit) is summed
+    else r.stage_seconds.emplace_back(stage, sec);
     clock = now;
   };
   std::vector<at::Tensor> rots, betas;
@@ -131,16 +135,18 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   lap("network");
   auto root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
   if (opt.fit_shape) {
+    lap("root fit");
     r.rotations.select(1, 0).copy_(root.root);
     ShapeFitOptions sf;
     sf.prior = opt.shape_prior;
     sf.reweightings = opt.trans_iterations;
     r.betas = fit_sequence_betas(subset_, r.rotations, kp, weight, r.betas, sf);
+    lap("shape fit");
     root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
   }
   r.rotations.select(1, 0).copy_(root.root);
   r.trans = root.trans;
-  lap("root and shape fits");
+  lap("root fit");
   at::Tensor answer_kp;  // [F, K, 3] the answer's keypoints, for keypoint_error
   if (opt.pose_iterations > 0) {
     PoseRefineOptions pr;

@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "skelformer/body/body_model.h"
-#include "skelformer/ik/body_subset.h"
+#include "skelformer/fit/body_subset.h"
 #include "skelformer/ik/weights.h"
 
 namespace skelformer {
@@ -57,7 +57,8 @@ struct SolveResult {
   at::Tensor visible_count;    // [F] int64 visible keypoints per frame
   double noise_m = -1;         // keypoint noise estimated by the pose refinement (per-axis sigma, m); -1 if none
   at::Tensor keypoint_error;   // [F] mean distance (m) of the answer's keypoints from the visible input ones (NaN: none)
-  // Wall seconds per stage, in order: "network", "root and shape fits", "pose refinement", "output".
+  // Wall seconds per stage, in order: "network", "root fit" (both of its runs), "shape fit" (with fit_shape),
+  // "pose refinement", "output".
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 

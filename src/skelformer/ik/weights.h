@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "skelformer/body/body_model.h"
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/ik/skeletal_transformer.h"
 
 namespace skelformer {
 

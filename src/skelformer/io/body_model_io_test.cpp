@@ -189,6 +189,14 @@ TEST(BodyModelIo, MisshapedArraysAreNamed) {
   z["v_template"] = f64(vt);
   write_npz(path, z);
   expect_error([&] { read_body_model_npz(path); }, {"v_template contains NaN"});
+  for (double bad : {INFINITY, -INFINITY}) {  // either end of the range
+    z = released_layout(m);
+    auto sd = m.shapedirs.clone();
+    sd.index_put_({7, 2, 1}, bad);
+    z["shapedirs"] = f64(sd);
+    write_npz(path, z);
+    expect_error([&] { read_body_model_npz(path); }, {"shapedirs contains NaN or Inf"});
+  }
   expect_error([&] { read_body_model_npz(temp_path("does_not_exist.npz")); }, {"does not exist"});
 }
 

@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -29,6 +30,18 @@ at::Tensor array(const Npz& z, const std::string& key, const std::string& path, 
   return npy_to_tensor(npz_get(z, key, path, "(a default body cache member)"), path + ":" + key, type);
 }
 
+// A float32 tensor of zeros whose memory comes from calloc: for a block this large glibc maps fresh pages and
+// skips the memset, so the pages cost nothing until touched (and reading untouched pages maps the kernel's
+// one zero page). The default body's pose correctives are 38 MB of zeros; filling them was a quarter of
+// `solve`'s start-up.
+at::Tensor lazily_zeroed(at::IntArrayRef sizes) {
+  int64_t n = 1;
+  for (auto s : sizes) n *= s;
+  void* p = std::calloc(static_cast<size_t>(std::max<int64_t>(n, 1)), sizeof(float));
+  SF_THROW_IF(p == nullptr, "default body cache: out of memory for {} floats of pose correctives", n);
+  return torch::from_blob(p, sizes, [](void* q) { std::free(q); }, torch::TensorOptions().dtype(torch::kFloat));
+}
+
 }  // namespace
 
 std::string default_body_cache_path() {
@@ -48,7 +61,7 @@ std::string default_body_cache_path() {
 
 void write_default_body_cache(const BodyModel& m, const std::string& path) {
   m.validate("default body cache " + path);
-  SF_THROW_IF(m.posedirs.abs().max().item<double>() != 0,
+  SF_THROW_IF(m.has_pose_correctives(),
               "default body cache {}: the body has pose correctives, which this format does not store", path);
   Npz z;
   auto f32 = [](const at::Tensor& t) { return tensor_to_npy(t.to(at::kCPU, at::kFloat).contiguous()); };
@@ -91,7 +104,7 @@ BodyModel read_default_body_cache(const std::string& path) {
   m.parents = npz_get(z, "parents", path, "[J] integers").to_ints();
   const auto cols = npz_get(z, "posedirs_columns", path, "[1] integer").to_ints();
   SF_THROW_IF(cols.size() != 1 || cols[0] < 0, "{}: posedirs_columns must be one count >= 0", path);
-  m.posedirs = torch::zeros({m.v_template.size(0), 3, cols[0]});
+  m.posedirs = lazily_zeroed({m.v_template.size(0), 3, cols[0]});
   for (const auto& [key, a] : z) {
     if (key.rfind(kReg, 0) != 0) continue;
     const std::string layout = key.substr(std::strlen(kReg));

@@ -28,6 +28,7 @@
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/detect/wholebody_detector.h"
+#include "skelformer/ik/solver.h"
 #include "skelformer/io/export_frame.h"
 #include "skelformer/io/motion_io.h"
 #include "skelformer/pipeline/capture_overlay.h"
@@ -35,7 +36,6 @@
 #include "skelformer/pipeline/capture_summary.h"
 #include "skelformer/pipeline/gap_fill.h"
 #include "skelformer/pipeline/temporal_filter.h"
-#include "skelformer/ik/solver.h"
 #include "skelformer/triangulation/dlt.h"
 #include "skelformer/triangulation/person_selection.h"
 

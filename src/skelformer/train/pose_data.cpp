@@ -1,4 +1,4 @@
-#include "skelformer/ik/pose_data.h"
+#include "skelformer/train/pose_data.h"
 
 #include <torch/torch.h>
 
@@ -11,10 +11,10 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/bvh_retarget.h"
-#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/mirroring.h"
 #include "skelformer/io/bvh_io.h"
 #include "skelformer/io/motion_io.h"
+#include "skelformer/train/bvh_retarget.h"
 
 namespace skelformer {
 namespace fs = std::filesystem;

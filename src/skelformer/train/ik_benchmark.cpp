@@ -1,4 +1,4 @@
-#include "skelformer/ik/ik_benchmark.h"
+#include "skelformer/train/ik_benchmark.h"
 
 #include <torch/torch.h>
 
@@ -9,13 +9,13 @@
 #include <filesystem>
 
 #include "skelformer/body/family_skeleton.h"
-#include "skelformer/ik/pose_data.h"
-#include "skelformer/ik/pose_prior.h"
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/geometry/rotation.h"
+#include "skelformer/ik/skeletal_transformer.h"
 #include "skelformer/ik/solver.h"
 #include "skelformer/keypoints/layout.h"
-#include "skelformer/ik/trainer.h"
-#include "skelformer/geometry/rotation.h"
+#include "skelformer/train/pose_data.h"
+#include "skelformer/train/pose_statistics.h"
+#include "skelformer/train/trainer.h"
 
 namespace skelformer {
 namespace {

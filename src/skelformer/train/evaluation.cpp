@@ -1,4 +1,4 @@
-#include "skelformer/ik/evaluation.h"
+#include "skelformer/train/evaluation.h"
 
 #include <torch/torch.h>
 
@@ -8,8 +8,8 @@
 #include "skelformer/core/log.h"
 #include "skelformer/geometry/metrics.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
 #include "skelformer/keypoints/layout.h"
+#include "skelformer/train/pose_statistics.h"
 
 namespace skelformer {
 

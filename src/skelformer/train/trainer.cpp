@@ -1,4 +1,4 @@
-#include "skelformer/ik/trainer.h"
+#include "skelformer/train/trainer.h"
 
 #include <torch/torch.h>
 
@@ -14,13 +14,14 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
+#include "skelformer/fit/body_subset.h"
 #include "skelformer/geometry/metrics.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/body_subset.h"
 #include "skelformer/ik/canonical_frame.h"
-#include "skelformer/ik/pose_prior.h"
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/ik/mirroring.h"
+#include "skelformer/ik/skeletal_transformer.h"
 #include "skelformer/ik/weights.h"
+#include "skelformer/train/pose_statistics.h"
 
 namespace skelformer {
 namespace fs = std::filesystem;

@@ -1,5 +1,5 @@
 // Tests of the training batch: limb mixing between data frames, sampling by source weight, part-level dropout.
-#include "skelformer/ik/training_batch.h"
+#include "skelformer/train/training_batch.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -7,9 +7,10 @@
 #include <set>
 
 #include "skelformer/core/check.h"
+#include "skelformer/fit/fit_test_support.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/fit_test_support.h"
 #include "skelformer/keypoints/layout.h"
+#include "skelformer/train/pose_statistics.h"
 
 namespace skelformer {
 namespace {

@@ -1,13 +1,13 @@
 // Tests of the closed-form fits after the network (sequence_fit.h) on the default body: the sequence shape from
 // exact and corrupted keypoints, the prior's pull, the root rotation and translation, and input errors.
-#include "skelformer/ik/sequence_fit.h"
+#include "skelformer/fit/sequence_fit.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include "skelformer/core/check.h"
+#include "skelformer/fit/fit_test_support.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/fit_test_support.h"
 
 namespace skelformer {
 namespace {
@@ -18,8 +18,8 @@ using fit_test::subset;
 double max_abs(const at::Tensor& a) { return a.abs().max().item<double>(); }
 
 TEST(FitSequenceBetas, RecoversTheShapeFromExactKeypoints) {
-  auto s = sequence(8, 1);
-  auto w = torch::ones({8, 65});
+  auto s = sequence(16, 1);  // enough poses that every shape component moves some keypoint
+  auto w = torch::ones({16, 65});
   w.slice(1, 40, 50).zero_();
   s.keypoints.slice(1, 40, 50).fill_(1e3);  // unweighted keypoints carry any value
   ShapeFitOptions o;

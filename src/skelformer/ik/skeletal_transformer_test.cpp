@@ -1,4 +1,4 @@
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/ik/skeletal_transformer.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -6,7 +6,6 @@
 #include "skelformer/body/family_skeleton.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
 
 namespace skelformer {
 namespace {
@@ -205,39 +204,6 @@ TEST(SkelFormerOptions, PresetsJsonAndErrors) {
   EXPECT_THROW(SkelFormerOptions::from_json(R"({"hiden": 3})", "cfg"), Error);
   EXPECT_THROW(SkelFormerOptions::from_json(R"({"hidden": 30, "heads": 4})", "cfg"), Error);
   EXPECT_THROW(skelformer_preset("huge"), Error);
-}
-
-TEST(PosePrior, MirrorIsAnInvolutionAndMeanPoseIsSymmetric) {
-  torch::manual_seed(4);
-  const auto& perm = smplh_flip_permutation();
-  auto R = axis_angle_to_matrix(torch::randn({6, 52, 3}) * 0.5);
-  auto M = mirror_rotations(R, perm);
-  EXPECT_TRUE(torch::allclose(mirror_rotations(M, perm), R, 1e-6, 1e-6));
-  EXPECT_TRUE(torch::allclose(torch::det(M), torch::ones({6, 52}), 1e-5, 1e-5));
-  // Mirroring the axis-angle of a rotation negates y and z.
-  auto aa = matrix_to_axis_angle(M.select(1, 0));
-  auto aa0 = matrix_to_axis_angle(R.select(1, 0));
-  EXPECT_TRUE(torch::allclose(aa, aa0 * torch::tensor({1.0f, -1.0f, -1.0f}), 1e-4, 1e-4));
-  // The mean over data + mirror is its own mirror.
-  auto mean = mean_pose(torch::cat({R, M}));
-  EXPECT_TRUE(torch::allclose(mirror_rotations(mean.unsqueeze(0), perm).squeeze(0), mean, 1e-4, 1e-4));
-}
-
-TEST(PosePrior, SyntheticPosesAreRotationsWithinLimits) {
-  torch::manual_seed(5);
-  auto rest = torch::zeros({52, 3});
-  for (int j = 22; j < 52; ++j) rest[j] = torch::tensor({j < 37 ? 0.01f * (j - 21) : -0.01f * (j - 36), 0.0f, 0.0f});
-  auto R = random_body_poses(64, rest);
-  ASSERT_EQ(R.sizes(), (std::vector<int64_t>{64, 52, 3, 3}));
-  auto RtR = torch::matmul(R.transpose(-1, -2), R);
-  EXPECT_TRUE(torch::allclose(RtR, torch::eye(3).expand_as(RtR), 1e-4, 1e-4));
-  // Knee angle within [0, 135] degrees.
-  auto knee = matrix_to_axis_angle(R.select(1, 4)).norm(2, -1);
-  EXPECT_LE(knee.max().item<float>(), 135.0f * M_PI / 180.0f + 1e-3f);
-  EXPECT_TRUE(torch::allclose(R.select(1, 0), torch::eye(3).expand({64, 3, 3})));
-  // Limits are mirror symmetric.
-  auto lim = smplh_joint_limits();
-  EXPECT_FLOAT_EQ(lim[16][2][0].item<float>(), -lim[17][2][1].item<float>());
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-#include "skelformer/ik/sequence_fit.h"
+#include "skelformer/fit/sequence_fit.h"
 
 #include <torch/torch.h>
 
@@ -52,10 +52,17 @@ at::Tensor fit_sequence_betas(const BodySubset& subset, const at::Tensor& rotati
   const auto device = subset.rest_joint_template().device();
   const int64_t n = std::min(F, opt.max_frames);
   auto sel = torch::linspace(0, static_cast<double>(F - 1), n, torch::kDouble).round().to(torch::kLong);
-  // Keypoints for b = 0 and for each unit b = e_i, in one batch: [n, S + 1, K, 3].
-  auto basis = torch::cat({torch::zeros({1, S}, f32), torch::eye(S, f32)}).repeat({n, 1});
-  auto R = rotations.index_select(0, sel).to(device, torch::kFloat).repeat_interleave(S + 1, 0);
-  auto out = subset.forward(R, basis.to(device)).keypoints.cpu().reshape({n, S + 1, K, 3});
+  // Keypoints for b = 0 and for each unit b = e_i: [n, S + 1, K, 3]. Each is one shape posed n times, so its
+  // keypoints come from that shape's keypoint skinning (forward_one_shape) instead of skinning every support
+  // vertex of n (S + 1) bodies.
+  auto basis = torch::cat({torch::zeros({1, S}, f32), torch::eye(S, f32)}).to(device);  // [S + 1, S]
+  auto R = rotations.index_select(0, sel).to(device, torch::kFloat);
+  std::vector<at::Tensor> per_shape;
+  for (int64_t i = 0; i <= S; ++i) {
+    auto b_i = basis[i];
+    per_shape.push_back(subset.forward_one_shape(R, b_i, subset.keypoint_skinning(b_i)).keypoints.cpu());
+  }
+  auto out = torch::stack(per_shape, 1);
   auto k0 = out.select(1, 0);
   auto A = (out.slice(1, 1) - k0.unsqueeze(1)).permute({0, 2, 3, 1}).contiguous();  // [n, K, 3, S]
   auto y = keypoints.index_select(0, sel).to(torch::kCPU, torch::kFloat) - k0;       // [n, K, 3]

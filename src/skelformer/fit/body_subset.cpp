@@ -1,4 +1,4 @@
-#include "skelformer/ik/body_subset.h"
+#include "skelformer/fit/body_subset.h"
 
 #include <torch/torch.h>
 
@@ -33,9 +33,10 @@ BodySubset::BodySubset(const BodyModel& m, const std::string& layout, int64_t lo
   joint_dirs_ = torch::einsum("jv,vcs->jcs", {Jreg, shapedirs});                   // [J, 3, S]
   v_template_ = v_template.index_select(0, ids);
   shapedirs_ = shapedirs.index_select(0, ids);
-  auto posedirs = cpu(m.posedirs);
-  if (posedirs.abs().max().item<float>() > 0)
+  if (m.has_pose_correctives()) {
+    auto posedirs = cpu(m.posedirs);
     posedirs_ = posedirs.index_select(0, ids).reshape({ids.size(0) * 3, posedirs.size(2)});
+  }
   weights_ = cpu(m.weights).index_select(0, ids);
   kpreg_ = kpreg.index_select(1, support);
 }

@@ -13,8 +13,8 @@
 
 #include <ATen/Tensor.h>
 
-#include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/solver.h"
+#include "skelformer/train/pose_data.h"
 
 namespace skelformer {
 

@@ -1,4 +1,4 @@
-#include "skelformer/ik/pose_refine.h"
+#include "skelformer/fit/pose_refine.h"
 
 #include <torch/torch.h>
 
@@ -7,8 +7,8 @@
 #include "skelformer/core/batch_parallel.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/tensor_npy.h"
+#include "skelformer/fit/sequence_fit.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/sequence_fit.h"
 
 namespace skelformer {
 

@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/solver.h"
+#include "skelformer/train/pose_data.h"
 
 namespace skelformer {
 

@@ -1,14 +1,14 @@
 // Tests of the keypoint-consistent pose refinement (pose_refine.h) on the default body: convergence onto exact
 // keypoints from a perturbed pose, the prior's hold, the joints and frames it leaves alone, the noise estimate
 // behind the adaptive prior, and input errors.
-#include "skelformer/ik/pose_refine.h"
+#include "skelformer/fit/pose_refine.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
 #include "skelformer/core/check.h"
+#include "skelformer/fit/fit_test_support.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/fit_test_support.h"
 
 namespace skelformer {
 namespace {

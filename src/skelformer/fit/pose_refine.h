@@ -16,7 +16,7 @@
 
 #include <cstdint>
 
-#include "skelformer/ik/body_subset.h"
+#include "skelformer/fit/body_subset.h"
 
 namespace skelformer {
 
@@ -36,7 +36,7 @@ struct PoseRefineOptions {
   double inlier_m = 0.05;      // residuals beyond this are down-weighted (w * inlier_m / r)
   double damping = 1e-3;       // Levenberg-Marquardt: H + damping diag(H) at the start, per frame x0.3 / x10
   int64_t min_keypoints = 6;   // frames with fewer weighted keypoints keep their rotations
-  int64_t batch = 512;         // frames per step
+  int64_t batch = 128;         // frames per step (512 was 1.5x slower: its temporaries left the cache)
   void validate(int64_t num_joints) const;
 };
 

@@ -12,17 +12,17 @@
 #include "skelformer/body/demo_poses.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/body_subset.h"
-#include "skelformer/ik/bvh_retarget.h"
-#include "skelformer/ik/evaluation.h"
-#include "skelformer/ik/motion_refit.h"
-#include "skelformer/ik/pose_data.h"
-#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/mirroring.h"
 #include "skelformer/ik/solver.h"
-#include "skelformer/ik/trainer.h"
 #include "skelformer/ik/weights.h"
 #include "skelformer/io/bvh_io.h"
 #include "skelformer/keypoints/layout.h"
+#include "skelformer/train/bvh_retarget.h"
+#include "skelformer/train/evaluation.h"
+#include "skelformer/train/motion_refit.h"
+#include "skelformer/train/pose_data.h"
+#include "skelformer/train/pose_statistics.h"
+#include "skelformer/train/trainer.h"
 
 namespace skelformer {
 namespace {
@@ -42,37 +42,6 @@ std::string tmpdir(const std::string& name) {
   fs::remove_all(p);
   fs::create_directories(p);
   return p.string();
-}
-
-TEST(BodySubset, MatchesBodyForwardAndRegressor) {
-  torch::manual_seed(0);
-  BodySubset sub(body(), "wholebody65", 300);
-  auto R = random_body_poses(3, rest());
-  R.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({3, 3})));
-  auto betas = torch::randn({3, 16});
-  auto out = sub.forward(R, betas);
-  auto ref = forward(body(), R, betas, at::Tensor());
-  auto kp = regress_keypoints(body(), "wholebody65", ref.vertices);
-  EXPECT_TRUE(torch::allclose(out.joints, ref.joints, 1e-4, 1e-5));
-  EXPECT_TRUE(torch::allclose(out.keypoints, kp, 1e-4, 1e-5));
-  EXPECT_TRUE(torch::allclose(out.vertices, ref.vertices.index_select(1, sub.loss_vertex_index()), 1e-4, 1e-5));
-  EXPECT_TRUE(torch::allclose(out.global_rotations, ref.transforms.slice(2, 0, 3).slice(3, 0, 3), 1e-5, 1e-5));
-  EXPECT_THROW(BodySubset(body(), "no_such_layout", 10), Error);
-}
-
-TEST(BodySubset, OneShapeForwardMatchesTheFullForward) {
-  torch::manual_seed(1);
-  BodySubset sub(body(), "wholebody65", 1);
-  ASSERT_FALSE(sub.has_pose_correctives());  // the default body: the keypoints come from the skinning parts
-  auto R = random_body_poses(64, rest());
-  R.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({64, 3})));
-  auto betas = torch::randn({16});
-  auto fast = sub.forward_one_shape(R, betas, sub.keypoint_skinning(betas));
-  auto full = sub.forward(R, betas.unsqueeze(0).expand({64, 16}));
-  EXPECT_TRUE(torch::allclose(fast.keypoints, full.keypoints, 1e-4, 2e-5));
-  EXPECT_TRUE(torch::allclose(fast.joints, full.joints, 1e-4, 1e-6));
-  EXPECT_TRUE(torch::allclose(fast.global_rotations, full.global_rotations, 1e-5, 1e-6));
-  EXPECT_FALSE(fast.vertices.defined());
 }
 
 TEST(Retarget, CmuBonesPointWhereTheBvhBonesPoint) {

@@ -1,4 +1,4 @@
-#include "skelformer/ik/motion_refit.h"
+#include "skelformer/train/motion_refit.h"
 
 #include <torch/torch.h>
 
@@ -8,7 +8,7 @@
 #include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
+#include "skelformer/ik/mirroring.h"
 
 namespace skelformer {
 namespace {

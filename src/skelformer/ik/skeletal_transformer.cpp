@@ -1,4 +1,4 @@
-#include "skelformer/ik/skelformer.h"
+#include "skelformer/ik/skeletal_transformer.h"
 
 #include <torch/torch.h>
 
@@ -209,12 +209,26 @@ SkelFormerOutput infer(SkelFormer& model, const at::Tensor& kp, const at::Tensor
   // Single-threaded BLAS also for batches too small to split: the products are tiny, and OpenBLAS's pool
   // spinning against the OpenMP threads made batch 1 run at 30-80 instead of ~1,000 frames/s on two threads.
   BlasThreadsGuard blas(1);
+  // Each thread runs its part in chunks of at most kInferChunk frames: the chunk's activations (a few MB)
+  // stay in cache and below the allocator's mmap threshold (core/allocator.h), where one pass over 1,024
+  // frames made 20-40 MB temporaries that were mapped, zero-filled by page faults and unmapped per operator.
+  constexpr int64_t kInferChunk = 128;  // 32, 64 and 256 were no faster on the 2-core machine
+  auto run = [&](int64_t s, int64_t e) {
+    if (e - s <= kInferChunk) return model->forward(kp.slice(0, s, e), vis.slice(0, s, e));
+    std::vector<at::Tensor> R, b;
+    for (int64_t c = s; c < e; c += kInferChunk) {
+      const int64_t ce = std::min(e, c + kInferChunk);
+      auto out = model->forward(kp.slice(0, c, ce), vis.slice(0, c, ce));
+      R.push_back(out.rotations), b.push_back(out.betas);
+    }
+    return SkelFormerOutput{torch::cat(R), torch::cat(b)};
+  };
   std::vector<SkelFormerOutput> parts(std::max(1, at::get_num_threads()));
   const int64_t n = for_each_batch_part(kp.size(0), 64, [&](int64_t i, int64_t s, int64_t e) {
     torch::NoGradGuard thread_ng;  // grad mode is per thread
-    parts[i] = model->forward(kp.slice(0, s, e), vis.slice(0, s, e));
+    parts[i] = run(s, e);
   });
-  if (n == 0) return model->forward(kp, vis);
+  if (n == 0) return run(0, kp.size(0));
   std::vector<at::Tensor> R, b;
   for (auto& p : parts)
     if (p.rotations.defined()) R.push_back(p.rotations), b.push_back(p.betas);

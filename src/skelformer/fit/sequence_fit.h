@@ -12,7 +12,7 @@
 
 #include <cstdint>
 
-#include "skelformer/ik/body_subset.h"
+#include "skelformer/fit/body_subset.h"
 
 namespace skelformer {
 

@@ -1,5 +1,5 @@
 // Tests of the training data loader: sources and their weights, held-out patterns, the quality checks.
-#include "skelformer/ik/pose_data.h"
+#include "skelformer/train/pose_data.h"
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -9,7 +9,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/npy.h"
 #include "skelformer/core/tensor_npy.h"
-#include "skelformer/ik/fit_test_support.h"
+#include "skelformer/fit/fit_test_support.h"
 
 namespace skelformer {
 namespace {

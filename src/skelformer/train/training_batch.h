@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "skelformer/ik/body_subset.h"
-#include "skelformer/ik/pose_data.h"
+#include "skelformer/fit/body_subset.h"
+#include "skelformer/train/pose_data.h"
 
 namespace skelformer {
 

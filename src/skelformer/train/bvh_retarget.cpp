@@ -1,4 +1,4 @@
-#include "skelformer/ik/bvh_retarget.h"
+#include "skelformer/train/bvh_retarget.h"
 
 #include <torch/torch.h>
 

@@ -1,4 +1,4 @@
-#include "skelformer/ik/training_batch.h"
+#include "skelformer/train/training_batch.h"
 
 #include <torch/torch.h>
 
@@ -6,8 +6,8 @@
 
 #include "skelformer/core/check.h"
 #include "skelformer/geometry/rotation.h"
-#include "skelformer/ik/pose_prior.h"
 #include "skelformer/keypoints/layout.h"
+#include "skelformer/train/pose_statistics.h"
 
 namespace skelformer {
 namespace {

@@ -19,9 +19,9 @@
 #include <string>
 
 #include "skelformer/body/body_model.h"
-#include "skelformer/ik/pose_data.h"
 #include "skelformer/ik/skelformer_options.h"
-#include "skelformer/ik/training_batch.h"
+#include "skelformer/train/pose_data.h"
+#include "skelformer/train/training_batch.h"
 
 namespace skelformer {
 
