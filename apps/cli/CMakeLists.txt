@@ -13,3 +13,10 @@ foreach(m ${SF_MODULES})
 endforeach()
 target_link_libraries(skelformer PRIVATE ${SF_CLI_LIBS} sf_core_torch CLI11::CLI11)
 sf_torch_pch(skelformer)
+
+# The reduced robustness protocol (scripts/check_bench_accuracy.sh): the benchmark runs and its outputs are complete.
+if(SKELFORMER_BUILD_TESTS)
+  add_test(NAME bench_accuracy_reduced
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_bench_accuracy.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA})
+  set_tests_properties(bench_accuracy_reduced PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()

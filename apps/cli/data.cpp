@@ -1,6 +1,7 @@
 // skelformer data bvh2amass: retarget BVH clips (CMU 31-joint skeleton) onto the body's SMPL+H skeleton and write
 // AMASS npz sequences. skelformer data refit: re-express motion clips in the pose convention of an IK network
-// trained on SMPL fits (ik/motion_refit.h) and write them as AMASS npz, with a per-joint report.
+// trained on SMPL fits (ik/motion_refit.h) and write them as AMASS npz, with a per-joint report. skelformer data
+// pose-prior: fit the optimisation solvers' Gaussian-mixture pose prior (fit/pose_gmm.h) on training poses.
 #include <torch/torch.h>
 
 #include <algorithm>
@@ -14,6 +15,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
+#include "skelformer/fit/pose_gmm.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/solver.h"
 #include "skelformer/ik/weights.h"
@@ -34,7 +36,43 @@ struct DataArgs {
   double scale = 0, fps = 0;
   bool keep_first = false;
   int pose_iterations = 4;
+  // pose-prior
+  std::vector<double> data_weights;
+  std::vector<std::string> validation_clips;
+  GmmFitOptions gmm;
+  int64_t samples = 200000;
 };
+
+int run_pose_prior(const DataArgs& a) {
+  auto body = load_body_model(a.body_name);
+  PoseDataOptions pd;
+  pd.source_weights = a.data_weights;
+  pd.validation_clips = a.validation_clips;
+  pd.max_validation_frames = 20000;
+  auto data = load_pose_data(a.inputs, body, pd);
+  SF_THROW_IF(a.samples < 1, "data pose-prior: --samples must be >= 1, got {}", a.samples);
+  torch::manual_seed(a.gmm.seed);
+  auto idx = draw_training_frames(data, a.samples);
+  PoseGmm probe;  // only for features(): joints 1-21
+  auto x = probe.features(data.train.index_select(0, idx)).to(torch::kDouble);
+  log_info(fmt::format("data pose-prior: {} training poses drawn from {} frames of {} source(s) (mirrored copies "
+                       "included), {} components", x.size(0), data.train.size(0), a.inputs.size(), a.gmm.components));
+  auto gmm = fit_pose_gmm(x, a.gmm);
+  for (const auto& in : a.inputs) gmm.sources.push_back(fs::path(in).filename().string());
+  const double ll_train = mean_log_likelihood(gmm, x);
+  std::string held;
+  if (!data.validation.empty()) {
+    std::vector<at::Tensor> v;
+    for (const auto& c : data.validation) v.push_back(c.rotations);
+    auto xv = probe.features(torch::cat(v)).to(torch::kDouble);
+    held = fmt::format(", held-out {:.2f} ({} frames of {} clips)", mean_log_likelihood(gmm, xv), xv.size(0),
+                       data.validation.size());
+  }
+  write_pose_gmm(a.out, gmm);
+  log_info(fmt::format("data pose-prior: wrote {}: mean log-likelihood per pose: training {:.2f}{}", a.out, ll_train,
+                       held));
+  return 0;
+}
 
 int run_bvh2amass(const DataArgs& a) {
   const auto& inputs = a.inputs;
@@ -163,12 +201,28 @@ int run_data(const std::vector<std::string>& args) {
   refit->add_option("--fps", a.fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();
   refit->add_option("--pose-iterations", a.pose_iterations, "pose refinement steps (solve's default: 2)")
       ->capture_default_str();
+  auto* prior = app.add_subcommand("pose-prior",
+                                    "fit the optimisation solvers' Gaussian-mixture pose prior on training poses");
+  prior->add_option("inputs", a.inputs, "motion files or folders, one source each (as train --data)")->required();
+  prior->add_option("--out", a.out, "output prior file (.npz)")->required();
+  prior->add_option("--body", a.body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
+  prior->add_option("--data-weights", a.data_weights, "sampling weight of each input, in order (as train)")
+      ->delimiter(',');
+  prior->add_option("--validation-clips", a.validation_clips,
+                    "clip names or patterns held out (default: train's held-out CMU clips and AIST++ dancers)")
+      ->delimiter(',');
+  prior->add_option("--components", a.gmm.components, "mixture components")->capture_default_str();
+  prior->add_option("--iterations", a.gmm.iterations, "EM iterations at most")->capture_default_str();
+  prior->add_option("--samples", a.samples, "training poses drawn (by source weight)")->capture_default_str();
+  prior->add_option("--seed", a.gmm.seed, "random seed")->capture_default_str();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
+  if (prior->parsed()) return run_pose_prior(a);
   if (b2a->parsed()) return run_bvh2amass(a);
   return run_refit(a);
 }
 
 }  // namespace
-SF_REGISTER_COMMAND("data", "motion data tools (bvh2amass: retarget BVH onto the SMPL+H body; refit: one pose convention)",
+SF_REGISTER_COMMAND("data", "motion data tools (bvh2amass: retarget BVH onto the SMPL+H body; refit: one pose "
+                    "convention; pose-prior: the optimisation solvers' learned prior)",
                     run_data);
 }  // namespace skelformer::cli

@@ -1,6 +1,7 @@
 // skelformer solve: 3D keypoints npz -> SMPL+H poses / betas / translation (IK results npz or JSON).
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include <nlohmann/json.hpp>
@@ -46,6 +47,11 @@ std::string results_json(const SolveResult& r, double fps, bool with_vertices) {
 int run_solve(const std::vector<std::string>& args) {
   CLI::App app{"Solve SMPL+H pose and shape from 3D keypoints with the skeletal transformer"};
   std::string in, out, weights, body_name = "default", format = "auto", device = "cpu";
+  std::string solver_name = "transformer", prior_path;
+  SolveOptions defaults;
+  int optim_iterations = defaults.optim.iterations;
+  int64_t optim_batch = defaults.optim.batch;
+  double optim_sigma = defaults.optim.sigma_m;
   bool no_mirror = false, vertices = false, no_root_fit = false, no_shape_fit = false;
   double shape_prior = SolveOptions{}.shape_prior, pose_prior = SolveOptions{}.pose_prior;
   int pose_iterations = SolveOptions{}.pose_iterations;
@@ -66,6 +72,17 @@ int run_solve(const std::vector<std::string>& args) {
   app.add_option("--pose-prior", pose_prior, "weight of the network's rotations in that fit (m^2/rad^2; 0 = from the estimated keypoint noise)")
       ->capture_default_str();
   app.add_flag("--refine-hands", refine_hands, "refine the finger joints too (noisy finger keypoints: off by default)");
+  app.add_option("--solver", solver_name, "transformer | optim (SMPLify-style fit from the mean pose) | optim-temporal "
+                 "(with a smoothness term) | transformer+refine (the transformer, then the temporal fit from its answer)")
+      ->capture_default_str();
+  app.add_option("--prior", prior_path, "the optimisation solvers' pose prior (default: $SKELFORMER_POSE_PRIOR, else "
+                 "the shipped weights/pose_prior_gmm.npz)");
+  app.add_option("--optim-iterations", optim_iterations, "L-BFGS iterations per stage and batch of the optimisation solvers")
+      ->capture_default_str();
+  app.add_option("--optim-batch", optim_batch, "frames per L-BFGS problem (optim-temporal: per chunk)")
+      ->capture_default_str();
+  app.add_option("--optim-sigma", optim_sigma, "keypoint noise (m per axis) assumed by optim / optim-temporal")
+      ->capture_default_str();
   app.add_flag("--vertices", vertices, "also write the posed vertices [F,V,3]");
   app.add_option("--batch", batch, "frames per network call")->capture_default_str();
   app.add_option("--min-confidence", min_conf, "keypoints with confidence <= this are missing")->capture_default_str();
@@ -85,6 +102,20 @@ int run_solve(const std::vector<std::string>& args) {
   auto kp = torch::from_blob(k.keypoints.data(), {k.frames, k.num_keypoints, 3}, torch::kFloat).clone();
   auto conf = torch::from_blob(k.confidence.data(), {k.frames, k.num_keypoints}, torch::kFloat).clone();
   SolveOptions so;
+  so.solver = solver_name;
+  so.optim.iterations = optim_iterations;
+  so.optim.batch = optim_batch;
+  so.optim.sigma_m = optim_sigma;
+  so.fps = k.fps > 0 ? k.fps : 30.0;
+  PoseGmm prior;
+  if (solver_name != "transformer") {
+    const auto& names = SolveOptions::solvers();  // a bad --solver is named before the prior is looked for
+    SF_THROW_IF(std::find(names.begin(), names.end(), solver_name) == names.end(),
+                "--solver: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)",
+                solver_name);
+    prior = read_pose_gmm(resolve_pose_prior_path(prior_path, SKELFORMER_SOURCE_DIR));
+    so.pose_prior_gmm = &prior;
+  }
   so.mirror_test = !no_mirror;
   so.vertices = vertices;
   so.batch = batch;
@@ -95,8 +126,8 @@ int run_solve(const std::vector<std::string>& args) {
   so.pose_iterations = pose_iterations;
   so.pose_prior = pose_prior;
   so.refine_hands = refine_hands;
-  log_info(fmt::format("solve: {} frames of '{}' with {} (mirror test {})", k.frames, k.layout, wpath,
-                       so.mirror_test ? "on" : "off"));
+  log_info(fmt::format("solve: {} frames of '{}' with {}, solver {} (mirror test {})", k.frames, k.layout, wpath,
+                       so.solver, so.mirror_test ? "on" : "off"));
   const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   auto r = solver.solve(kp, conf, k.layout, so);
   {

@@ -25,6 +25,20 @@ void SolveOptions::validate() const {
   SF_THROW_IF(fit_shape && !(shape_prior > 0), "solve: shape_prior must be > 0, got {}", shape_prior);
   SF_THROW_IF(pose_iterations < 0, "solve: pose_iterations must be >= 0, got {}", pose_iterations);
   SF_THROW_IF(!(pose_prior >= 0), "solve: pose_prior must be >= 0 (0 = adaptive), got {}", pose_prior);
+  const auto& names = solvers();
+  SF_THROW_IF(std::find(names.begin(), names.end(), solver) == names.end(),
+              "solve: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)", solver);
+  SF_THROW_IF(solver != "transformer" && pose_prior_gmm == nullptr, "solve: solver '{}' needs the learned pose prior",
+              solver);
+  SF_THROW_IF(!(refine_anchor_rad > 0), "solve: refine_anchor_rad must be > 0, got {}", refine_anchor_rad);
+  SF_THROW_IF(!(refine_max_error_gain >= 1), "solve: refine_max_error_gain must be >= 1, got {}", refine_max_error_gain);
+  SF_THROW_IF(!(fps > 0), "solve: fps must be > 0, got {}", fps);
+  if (solver != "transformer") optim.validate();
+}
+
+const std::vector<std::string>& SolveOptions::solvers() {
+  static const std::vector<std::string> names = {"transformer", "optim", "optim-temporal", "transformer+refine"};
+  return names;
 }
 
 IkSolver::IkSolver(LoadedWeights w, const BodyModel& body, const std::string& wpath, at::Device device)
@@ -102,7 +116,7 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
                                       empty, F));
 
   auto clock = std::chrono::steady_clock::now();
-  auto lap = [&](const char* stage) {
+  StageClock lap = [&](const char* stage) {
     const auto now = std::chrono::steady_clock::now();
     const double sec = std::chrono::duration<double>(now - clock).count();
     auto same = std::find_if(r.stage_seconds.begin(), r.stage_seconds.end(), [&](const auto& p) { return p.first == stage; });
@@ -110,6 +124,39 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     else r.stage_seconds.emplace_back(stage, sec);
     clock = now;
   };
+  const bool from_mean_pose = opt.solver == "optim" || opt.solver == "optim-temporal";
+  at::Tensor answer_kp;  // [F, K, 3] the answer's keypoints, for keypoint_error
+  if (from_mean_pose) {
+    solve_from_mean_pose(kp, weight, opt, r, answer_kp, lap);
+  } else {
+    solve_with_network(kp, vis, weight, opt, r, answer_kp, lap);
+  }
+  r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
+  // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
+  auto v = vis.to(torch::kFloat);
+  r.keypoint_error = ((answer_kp - kp).norm(2, -1) * v).sum(1) / v.sum(1);  // NaN where nothing is visible
+
+  torch::NoGradGuard ng;
+  ForwardOptions fo;
+  std::vector<at::Tensor> joints, verts;
+  for (int64_t s = 0; s < F; s += opt.batch) {
+    const int64_t e = std::min(F, s + opt.batch);
+    fo.vertices = opt.vertices;
+    auto b = r.betas.to(device_).unsqueeze(0);  // [1, S]: one shaped rest body for the batch, not one per frame
+    auto out = forward(body_, r.rotations.slice(0, s, e).to(device_), b, r.trans.slice(0, s, e).to(device_), fo);
+    joints.push_back(out.joints.cpu());
+    if (opt.vertices) verts.push_back(out.vertices.cpu());
+  }
+  r.joints = torch::cat(joints);
+  if (opt.vertices) r.vertices = torch::cat(verts);
+  lap("output");
+  return r;
+}
+
+void IkSolver::solve_with_network(const at::Tensor& kp, const at::Tensor& vis, const at::Tensor& weight,
+                                  const SolveOptions& opt, SolveResult& r, at::Tensor& answer_kp,
+                                  const StageClock& lap) const {
+  const int64_t F = kp.size(0);
   std::vector<at::Tensor> rots, betas;
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch);
@@ -147,7 +194,6 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   r.rotations.select(1, 0).copy_(root.root);
   r.trans = root.trans;
   lap("root fit");
-  at::Tensor answer_kp;  // [F, K, 3] the answer's keypoints, for keypoint_error
   if (opt.pose_iterations > 0) {
     PoseRefineOptions pr;
     pr.iterations = opt.pose_iterations;
@@ -170,26 +216,62 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
     answer_kp = F > 0 ? torch::cat(parts) : torch::zeros({0, kp.size(1), 3});
   }
   lap("pose refinement");
-  r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
-  // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
-  auto v = vis.to(torch::kFloat);
-  r.keypoint_error = ((answer_kp - kp).norm(2, -1) * v).sum(1) / v.sum(1);  // NaN where nothing is visible
-
-  torch::NoGradGuard ng;
-  ForwardOptions fo;
-  std::vector<at::Tensor> joints, verts;
-  for (int64_t s = 0; s < F; s += opt.batch) {
-    const int64_t e = std::min(F, s + opt.batch);
-    fo.vertices = opt.vertices;
-    auto b = r.betas.to(device_).unsqueeze(0);  // [1, S]: one shaped rest body for the batch, not one per frame
-    auto out = forward(body_, r.rotations.slice(0, s, e).to(device_), b, r.trans.slice(0, s, e).to(device_), fo);
-    joints.push_back(out.joints.cpu());
-    if (opt.vertices) verts.push_back(out.vertices.cpu());
+  if (opt.solver == "transformer+refine") {
+    OptimFitOptions o = opt.optim;
+    // Near the answer already: the network's answer is the prior (the anchor; the mixture would count a pose prior
+    // twice), the keypoints and the acceleration term add what a single frame lacks. No shape refit.
+    o.stages = {0.0};
+    o.fit_shape = false;
+    o.temporal = true;
+    o.fps = opt.fps;
+    o.anchor_sigma_rad = opt.refine_anchor_rad;
+    if (r.noise_m >= 0) o.sigma_m = std::max(r.noise_m, 0.005);
+    auto f = fit_body_optim(subset_, *opt.pose_prior_gmm, r.rotations, r.betas, r.trans, kp, weight, o);
+    // A refinement must not make a good answer worse: a frame whose keypoints moved away from the input beyond
+    // what smoothing noise explains (the acceleration term overruling the data, e.g. across a jump in the
+    // input) keeps the transformer's answer.
+    auto v = vis.to(torch::kFloat);
+    auto distance = [&](const at::Tensor& a) { return ((a - kp).norm(2, -1) * v).sum(1) / v.sum(1).clamp_min(1.0); };
+    auto keep = distance(f.keypoints) <= opt.refine_max_error_gain * distance(answer_kp) + 0.005;
+    const int64_t kept = keep.sum().item<int64_t>();
+    if (kept < F)
+      log_warn(fmt::format("solve: transformer+refine: {} of {} frames moved away from the keypoints and keep the "
+                           "transformer's answer", F - kept, F));
+    r.rotations = torch::where(keep.view({F, 1, 1, 1}), f.rotations, r.rotations);
+    r.trans = torch::where(keep.view({F, 1}), f.trans, r.trans);
+    answer_kp = torch::where(keep.view({F, 1, 1}), f.keypoints, answer_kp);
+    lap("optim refinement");
   }
-  r.joints = torch::cat(joints);
-  if (opt.vertices) r.vertices = torch::cat(verts);
-  lap("output");
-  return r;
+}
+
+void IkSolver::solve_from_mean_pose(const at::Tensor& kp, const at::Tensor& weight, const SolveOptions& opt,
+                                    SolveResult& r, at::Tensor& answer_kp, const StageClock& lap) const {
+  const int64_t F = kp.size(0), J = body_.num_joints(), S = weights_.meta.options.num_betas;
+  r.rotations = mean_pose().to(torch::kCPU, torch::kFloat).unsqueeze(0).expand({F, J, 3, 3}).contiguous();
+  if (opt.finger_rotations.defined()) {
+    check_shape(opt.finger_rotations, {Dim("F", F), Dim("J - 22", J - kSmplhBodyJoints), 3, 3}, "finger_rotations",
+                "solve");
+    r.rotations.slice(1, kSmplhBodyJoints).copy_(opt.finger_rotations);
+  }
+  RootFitOptions rf;
+  rf.rotate = opt.refine_root;
+  rf.reweightings = opt.trans_iterations;
+  rf.batch = opt.batch;
+  auto start_betas = torch::zeros({S});
+  auto root = fit_root(subset_, r.rotations, start_betas, kp, weight, rf);
+  r.rotations.select(1, 0).copy_(root.root);
+  lap("root fit");
+  OptimFitOptions o = opt.optim;
+  o.temporal = opt.solver == "optim-temporal";
+  o.fps = opt.fps;
+  o.anchor_sigma_rad = 0;
+  auto f = fit_body_optim(subset_, *opt.pose_prior_gmm, r.rotations, start_betas, root.trans, kp, weight, o);
+  r.rotations = f.rotations;
+  r.trans = f.trans;
+  r.betas = f.betas;
+  r.betas_per_frame = f.betas.unsqueeze(0).expand({F, S}).contiguous();
+  answer_kp = f.keypoints;
+  lap("optim fit");
 }
 
 }  // namespace skelformer

@@ -14,16 +14,24 @@
 //      keypoints onto the input, with a prior that holds each rotation near the network's answer where the
 //      keypoints do not decide it (refine_pose, pose_refine.h).
 //   6. Joints (and vertices on request) come from the body's forward() with poses, aggregated betas and trans.
+//
+// Other solvers (SolveOptions::solver; optim_fit.h): "optim" replaces steps 2-5 by the SMPLify-style fit from the
+// network's mean pose (root and translation from step 4's fit), "optim-temporal" adds its smoothness term, and
+// "transformer+refine" runs the whole path above, then the temporal fit from its answer, anchored to it, with
+// the keypoint noise that step 5 estimated; frames that the fit moves away from the keypoints keep step 5's answer.
 #pragma once
 
 #include <ATen/Tensor.h>
 
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/fit/body_subset.h"
+#include "skelformer/fit/optim_fit.h"
+#include "skelformer/fit/pose_gmm.h"
 #include "skelformer/ik/weights.h"
 
 namespace skelformer {
@@ -43,7 +51,16 @@ struct SolveOptions {
   bool refine_hands = false;    // refine the finger joints too (else the body's 22 joints)
   at::Tensor finger_rotations;  // optional [F, J - 22, 3, 3] local: known finger rotations (joints 22..), used
                                 // instead of the network's before the fits (e.g. a clip's own fingers)
+  std::string solver = "transformer";  // transformer | optim | optim-temporal | transformer+refine (solvers())
+  const PoseGmm* pose_prior_gmm = nullptr;  // the learned prior, needed by every solver but "transformer"
+  OptimFitOptions optim;        // the optimisation fit's settings (`temporal` and the anchor follow `solver`)
+  double refine_anchor_rad = 0.1;  // transformer+refine: the anchor's sigma (optim_fit.h)
+  double refine_max_error_gain = 1.5;  // transformer+refine: a frame whose mean keypoint distance grows beyond
+                                       // this factor (+ 5 mm) keeps the transformer's answer
+  double fps = 30.0;            // frame rate (the temporal term)
   void validate() const;
+  /// The solver names, in the order of the benchmark tables.
+  static const std::vector<std::string>& solvers();
 };
 
 struct SolveResult {
@@ -58,7 +75,8 @@ struct SolveResult {
   double noise_m = -1;         // keypoint noise estimated by the pose refinement (per-axis sigma, m); -1 if none
   at::Tensor keypoint_error;   // [F] mean distance (m) of the answer's keypoints from the visible input ones (NaN: none)
   // Wall seconds per stage, in order: "network", "root fit" (both of its runs), "shape fit" (with fit_shape),
-  // "pose refinement", "output".
+  // "pose refinement", "output"; "optim refinement" after the pose refinement (transformer+refine); "root fit",
+  // "optim fit", "output" for optim and optim-temporal.
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
@@ -92,6 +110,14 @@ class IkSolver {
   const at::Tensor& mean_pose() const { return weights_.model->mean_pose; }
 
  private:
+  using StageClock = std::function<void(const char*)>;  // adds the time since the last call to a stage
+  // The network, the root / shape / pose fits (steps 2-5), and transformer+refine's optimisation after them.
+  void solve_with_network(const at::Tensor& kp, const at::Tensor& vis, const at::Tensor& weight,
+                          const SolveOptions& opt, SolveResult& r, at::Tensor& answer_kp, const StageClock& lap) const;
+  // "optim" / "optim-temporal": the root fit from the mean pose, then the optimisation fit.
+  void solve_from_mean_pose(const at::Tensor& kp, const at::Tensor& weight, const SolveOptions& opt, SolveResult& r,
+                            at::Tensor& answer_kp, const StageClock& lap) const;
+
   LoadedWeights weights_;
   BodyModel body_;
   BodySubset subset_;

@@ -8,6 +8,7 @@
 #include <memory>
 #include <filesystem>
 
+#include "skelformer/body/body.h"
 #include "skelformer/body/family_skeleton.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/skeletal_transformer.h"
@@ -69,6 +70,33 @@ double measure_training(const SkelFormerOptions& o, const BodyModel& body, const
   t.checkpoint_every = 1 << 30;
   auto s = train_skelformer(o, t, body, data);
   return s.samples_per_second;
+}
+
+SolverThroughput measure_solver(const IkSolver& solver, const SolveOptions& options, int64_t frames, int calls) {
+  torch::NoGradGuard ng;
+  torch::manual_seed(0);
+  const auto& body = solver.body();
+  const std::string layout = solver.meta().layout;
+  auto rest = rest_joints(body, torch::zeros({1, body.num_betas()}, body.v_template.options())).squeeze(0).cpu();
+  auto R = random_body_poses(frames, rest.to(torch::kFloat));
+  R.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({frames, 3}) * 0.5));
+  auto out = forward(body, R.to(body.device()), torch::zeros({frames, body.num_betas()}, body.v_template.options()),
+                     torch::zeros({frames, 3}, body.v_template.options()));
+  auto kp = regress_keypoints(body, layout, out.vertices).cpu();
+  kp = kp + 0.01 * torch::randn_like(kp);
+  auto conf = (torch::rand({frames, kp.size(1)}) >= 0.2).to(torch::kFloat);
+  using Clock = std::chrono::steady_clock;
+  auto t0 = Clock::now();
+  solver.solve(kp, conf, layout, options);  // warm-up
+  const double first = std::chrono::duration<double>(Clock::now() - t0).count();
+  SolverThroughput r;
+  r.calls = calls > 0 ? calls : std::max(1, static_cast<int>(2.0 / std::max(first, 1e-6)));
+  t0 = Clock::now();
+  for (int i = 0; i < r.calls; ++i) solver.solve(kp, conf, layout, options);
+  const double sec = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.ms_per_call = 1000 * sec / r.calls;
+  r.frames_per_second = frames * r.calls / sec;
+  return r;
 }
 
 }  // namespace skelformer

@@ -6,6 +6,7 @@
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/ik/skelformer_options.h"
+#include "skelformer/ik/solver.h"
 
 namespace skelformer {
 
@@ -26,5 +27,16 @@ IkThroughput measure_inference(const SkelFormerOptions& options, int64_t batch, 
 /// step) over `iterations` iterations after one warm-up iteration, on `body` with `layout`.
 double measure_training(const SkelFormerOptions& options, const BodyModel& body, const std::string& layout,
                         int64_t batch, int iterations);
+
+struct SolverThroughput {
+  double frames_per_second = 0;  // end to end: solver.solve() on `frames` frames
+  double ms_per_call = 0;
+  int calls = 0;
+};
+
+/// End-to-end throughput of one solver (`options.solver`): solve() on `frames` frames of the body's keypoints
+/// (random poses within the joint limits, random root turns, 20 % occluded, 10 mm noise), timed over `calls`
+/// calls after one warm-up call (calls <= 0: as many as fit in about 2 s, at least 1).
+SolverThroughput measure_solver(const IkSolver& solver, const SolveOptions& options, int64_t frames, int calls);
 
 }  // namespace skelformer

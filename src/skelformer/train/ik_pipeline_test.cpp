@@ -11,6 +11,7 @@
 #include "skelformer/body/default_body.h"
 #include "skelformer/body/demo_poses.h"
 #include "skelformer/core/check.h"
+#include "skelformer/fit/pose_gmm.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/mirroring.h"
 #include "skelformer/ik/solver.h"
@@ -431,6 +432,52 @@ TEST(ShippedWeights, SolveTheDemoPosesFromAnyHeading) {
     same(r0, 2e-3);
     same(r, 1e-2);
   }
+}
+
+TEST(ShippedWeights, TheOptimisationSolversFitTheDemoPoses) {
+  const std::string path = resolve_weights_path("", SKELFORMER_SOURCE_DIR);
+  IkSolver solver(load_skelformer_weights(path), body(), path);
+  const PoseGmm prior = read_pose_gmm(resolve_pose_prior_path("", SKELFORMER_SOURCE_DIR));
+  auto R = axis_angle_to_matrix(demo_poses().view({-1, 52, 3})).repeat({3, 1, 1, 1});  // [9, 52, 3, 3]
+  const int64_t F = R.size(0);
+  torch::manual_seed(5);
+  R.select(1, 0).copy_(axis_angle_to_matrix(torch::randn({F, 3}) * 0.4));
+  auto trans = torch::randn({F, 3});
+  auto kp = keypoints_of(R, torch::zeros({F, 16}), trans);
+  auto noisy = kp + 0.01 * torch::randn_like(kp);
+  auto gt = forward(body(), R, torch::zeros({F, 16}), trans).joints;
+  auto mpjpe = [&](const SolveResult& r) { return (r.joints - gt).norm(2, -1).mean().item<double>(); };
+  auto stages = [](const SolveResult& r) {
+    std::string s;
+    for (const auto& [name, sec] : r.stage_seconds) s += name + ";";
+    return s;
+  };
+  SolveOptions so;
+  const auto plain = solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so);
+  so.pose_prior_gmm = &prior;
+  so.optim.iterations = 40;
+  for (const std::string name : {"optim", "optim-temporal", "transformer+refine"}) {
+    so.solver = name;
+    auto r = solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so);
+    ASSERT_EQ(r.joints.sizes(), plain.joints.sizes()) << name;
+    EXPECT_TRUE(torch::isfinite(r.poses).all().item<bool>()) << name;
+    // The answer's keypoints sit near the input (10 mm noise per axis: ~17 mm per keypoint), from the mean pose too.
+    EXPECT_LT(torch::nanmedian(r.keypoint_error).item<double>(), name == "transformer+refine" ? 0.025 : 0.04) << name;
+    if (name == "transformer+refine") {
+      EXPECT_LE(mpjpe(r), 1.05 * mpjpe(plain)) << mpjpe(r) << " vs the transformer's " << mpjpe(plain);
+      EXPECT_NE(stages(r).find("optim refinement"), std::string::npos) << stages(r);
+      EXPECT_TRUE(torch::allclose(r.betas, plain.betas));  // the refinement keeps the transformer's shape
+    } else {
+      EXPECT_EQ(stages(r).find("network"), std::string::npos) << stages(r);  // no network from the mean pose
+      EXPECT_LT(mpjpe(r), 0.06) << name;
+    }
+  }
+  // A solver without its prior, or an unknown one, is an error before anything runs.
+  so.pose_prior_gmm = nullptr;
+  so.solver = "optim";
+  EXPECT_THROW(solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so), Error);
+  so.solver = "vposer";
+  EXPECT_THROW(solver.solve(noisy, torch::ones({F, 65}), "wholebody65", so), Error);
 }
 
 TEST(Train, LearningRateSchedule) {
