@@ -20,3 +20,8 @@ if(SKELFORMER_BUILD_TESTS)
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_bench_accuracy.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA})
   set_tests_properties(bench_accuracy_reduced PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+# Exit codes and messages of usage errors and bad input (scripts/check_cli_exit_codes.sh).
+if(SKELFORMER_BUILD_TESTS)
+  add_test(NAME cli_exit_codes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_cli_exit_codes.sh $<TARGET_FILE:skelformer>)
+  set_tests_properties(cli_exit_codes PROPERTIES TIMEOUT 120)
+endif()

@@ -24,7 +24,10 @@ int parse_args(CLI::App& app, const std::vector<std::string>& args) {
   try {
     app.parse(rev);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help / --version print and succeed; every other parse error (unknown flag, missing or bad value) prints
+    // CLI11's message and exits with 2, the usual code for a usage error (CLI11's own codes reach 100+).
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
   }
   return -1;
 }

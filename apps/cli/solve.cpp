@@ -94,6 +94,13 @@ int run_solve(const std::vector<std::string>& args) {
   SF_THROW_IF(device != "cpu" && device != "cuda", "--device must be cpu or cuda");
   SF_THROW_IF(device == "cuda" && !torch::cuda::is_available(), "--device cuda: this LibTorch has no CUDA device");
 
+  const auto& names = SolveOptions::solvers();  // the solver and its prior are checked before any reading
+  SF_THROW_IF(std::find(names.begin(), names.end(), solver_name) == names.end(),
+              "--solver: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)",
+              solver_name);
+  PoseGmm prior;
+  if (solver_name != "transformer") prior = read_pose_gmm(resolve_pose_prior_path(prior_path, SKELFORMER_SOURCE_DIR));
+
   const auto t_start = std::chrono::steady_clock::now();
   auto k = read_keypoints3d_npz(in);
   const std::string wpath = resolve_weights_path(weights, SKELFORMER_SOURCE_DIR);
@@ -107,15 +114,7 @@ int run_solve(const std::vector<std::string>& args) {
   so.optim.batch = optim_batch;
   so.optim.sigma_m = optim_sigma;
   so.fps = k.fps > 0 ? k.fps : 30.0;
-  PoseGmm prior;
-  if (solver_name != "transformer") {
-    const auto& names = SolveOptions::solvers();  // a bad --solver is named before the prior is looked for
-    SF_THROW_IF(std::find(names.begin(), names.end(), solver_name) == names.end(),
-                "--solver: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)",
-                solver_name);
-    prior = read_pose_gmm(resolve_pose_prior_path(prior_path, SKELFORMER_SOURCE_DIR));
-    so.pose_prior_gmm = &prior;
-  }
+  if (solver_name != "transformer") so.pose_prior_gmm = &prior;
   so.mirror_test = !no_mirror;
   so.vertices = vertices;
   so.batch = batch;
