@@ -131,8 +131,7 @@ OptimFit fit_body_optim(const BodySubset& subset, const PoseGmm& prior, const at
       ShapeFitOptions sf;
       sf.prior = o.shape_prior;
       torch::NoGradGuard ng;
-      auto posed = R.clone();
-      betas = fit_sequence_betas(subset, posed, y, w, betas0, sf);
+      betas = fit_sequence_betas(subset, R, y, w, betas0, sf);
     }
     auto skin = subset.keypoint_skinning(betas);
     at::Tensor previous;

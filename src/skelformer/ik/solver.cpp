@@ -17,6 +17,26 @@
 
 namespace skelformer {
 
+namespace {
+
+// SolveOptions::finger_rotations, when given, replace joints 22.. of rotations [F, J, 3, 3] (before the fits).
+void use_known_fingers(const SolveOptions& opt, at::Tensor& rotations) {
+  if (!opt.finger_rotations.defined()) return;
+  check_shape(opt.finger_rotations, {Dim("F", rotations.size(0)), Dim("J - 22", rotations.size(1) - kSmplhBodyJoints), 3, 3},
+              "finger_rotations", "solve");
+  rotations.slice(1, kSmplhBodyJoints).copy_(opt.finger_rotations);
+}
+
+RootFitOptions root_fit_options(const SolveOptions& opt) {
+  RootFitOptions rf;
+  rf.rotate = opt.refine_root;
+  rf.reweightings = opt.trans_iterations;
+  rf.batch = opt.batch;
+  return rf;
+}
+
+}  // namespace
+
 void SolveOptions::validate() const {
   SF_THROW_IF(batch < 1, "solve: batch must be >= 1, got {}", batch);
   SF_THROW_IF(!(min_confidence >= 0 && min_confidence < 1), "solve: min_confidence must be in [0, 1), got {}",
@@ -165,20 +185,13 @@ void IkSolver::solve_with_network(const at::Tensor& kp, const at::Tensor& vis, c
     betas.push_back(b.cpu());
   }
   r.rotations = torch::cat(rots);
-  if (opt.finger_rotations.defined()) {
-    check_shape(opt.finger_rotations, {Dim("F", F), Dim("J - 22", r.rotations.size(1) - kSmplhBodyJoints), 3, 3},
-                "finger_rotations", "solve");
-    r.rotations.slice(1, kSmplhBodyJoints).copy_(opt.finger_rotations);
-  }
+  use_known_fingers(opt, r.rotations);
   r.betas_per_frame = torch::cat(betas);
   auto fw = r.visible_count.to(torch::kFloat).unsqueeze(1);
   r.betas = (r.betas_per_frame * fw).sum(0) / fw.sum().clamp_min(1.0);
   // Each frame's root motion, the sequence's shape on those roots, then the root motion again for that shape
   // (sequence_fit.h). The shape fit needs the roots first: a turned root would otherwise be absorbed by the shape.
-  RootFitOptions rf;
-  rf.rotate = opt.refine_root;
-  rf.reweightings = opt.trans_iterations;
-  rf.batch = opt.batch;
+  const RootFitOptions rf = root_fit_options(opt);
   lap("network");
   auto root = fit_root(subset_, r.rotations, r.betas, kp, weight, rf);
   if (opt.fit_shape) {
@@ -248,15 +261,8 @@ void IkSolver::solve_from_mean_pose(const at::Tensor& kp, const at::Tensor& weig
                                     SolveResult& r, at::Tensor& answer_kp, const StageClock& lap) const {
   const int64_t F = kp.size(0), J = body_.num_joints(), S = weights_.meta.options.num_betas;
   r.rotations = mean_pose().to(torch::kCPU, torch::kFloat).unsqueeze(0).expand({F, J, 3, 3}).contiguous();
-  if (opt.finger_rotations.defined()) {
-    check_shape(opt.finger_rotations, {Dim("F", F), Dim("J - 22", J - kSmplhBodyJoints), 3, 3}, "finger_rotations",
-                "solve");
-    r.rotations.slice(1, kSmplhBodyJoints).copy_(opt.finger_rotations);
-  }
-  RootFitOptions rf;
-  rf.rotate = opt.refine_root;
-  rf.reweightings = opt.trans_iterations;
-  rf.batch = opt.batch;
+  use_known_fingers(opt, r.rotations);
+  const RootFitOptions rf = root_fit_options(opt);
   auto start_betas = torch::zeros({S});
   auto root = fit_root(subset_, r.rotations, start_betas, kp, weight, rf);
   r.rotations.select(1, 0).copy_(root.root);
