@@ -31,3 +31,11 @@ if(SKELFORMER_BUILD_TESTS)
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_determinism.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA})
   set_tests_properties(cli_determinism PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
+
+# The synthetic studio from the CLI: synth, render --calib, detect --compare, regressor fit (scripts/check_synth.sh).
+if(SKELFORMER_BUILD_TESTS)
+  add_test(NAME synth_cli
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_synth.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
+            ${PROJECT_SOURCE_DIR}/models)
+  set_tests_properties(synth_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endif()

@@ -93,7 +93,8 @@ int run_detect(const std::vector<std::string>& args) {
   double compare_score = 0.3;
   app.add_option("--compare", compare,
                  "another tool's 2D keypoints of the same videos, one source per camera (e.g. OpenPose JSON "
-                 "folders): prints the median pixel distance per keypoint")
+                 "folders) or one 2D npz of every camera (e.g. synth's keypoints2d_wholebody65.npz): prints the "
+                 "median pixel distance per keypoint")
       ->expected(1, -1);
   app.add_option("--compare-layout", compare_layout, "layout of the --compare files")->capture_default_str();
   app.add_option("--compare-score", compare_score, "scores above this count in the comparison")
@@ -111,12 +112,17 @@ int run_detect(const std::vector<std::string>& args) {
   opt.hand_model = hand_model;
   MultiViewKeypoints2D theirs;
   if (!compare.empty()) {  // read (and fail on bad files) before the slow part
-    SF_THROW_IF(compare.size() != videos.size(), "detect --compare: {} sources for {} videos (one per camera)",
+    const bool one_npz = compare.size() == 1 && std::filesystem::path(compare[0]).extension() == ".npz";
+    SF_THROW_IF(compare.size() != videos.size() && !one_npz,
+                "detect --compare: {} sources for {} videos (one per camera, or one 2D npz holding every camera)",
                 compare.size(), videos.size());
     skelformer::Keypoints2DReadOptions ro;
     ro.layout = compare_layout;
     ro.output_layout = "wholebody65";
     theirs = skelformer::read_keypoints2d(compare, ro);
+    SF_THROW_IF(theirs.cameras() != static_cast<int64_t>(videos.size()),
+                "detect --compare {}: {} cameras, expected {} (one per video)", compare[0], theirs.cameras(),
+                videos.size());
   }
   skelformer::WholeBodyDetector det(opt);
   auto kp = skelformer::detect_videos(det, videos, frames);

@@ -1,0 +1,47 @@
+// A keypoint regressor learned from answers (paper Sec. 3.3): each keypoint k is a convex combination of the
+// mesh vertices, W_k = softmax(phi_k / T) over the V vertices, so that every row is non-negative and sums to 1
+// without a penalty, and the temperature T sets how many vertices share a keypoint. phi is fitted by L-BFGS to
+// pairs (posed vertices, target keypoints), e.g. a detector's triangulated keypoints on rendered bodies
+// (skelformer regressor fit), minimising the weighted mean squared distance of W V_n from the targets.
+//
+//   vertices [N, V, 3] float (metres)    targets [N, K, 3] (metres; any value where weight is 0)
+//   weight   [N, K] >= 0 (0 = missing)   init [K, V] rows summing to 1 (the start, e.g. the anatomical regressor)
+//   -> matrix [K, V] float, rows summing to 1
+#pragma once
+
+#include <ATen/Tensor.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace skelformer {
+
+struct RegressorFitOptions {
+  double temperature = 10.0;  // T of softmax(phi / T)
+  int iterations = 200;       // L-BFGS iterations (function evaluations are bounded by 1.25x this)
+  double init_floor = 1e-6;   // init weights below this start at this weight (log of 0 is not a start)
+  bool progress = true;       // a progress line on stderr
+  void validate() const;
+};
+
+struct RegressorFit {
+  at::Tensor matrix;                  // [K, V] float, rows sum to 1
+  std::vector<double> rms_before_m;   // [K] root mean square distance to the targets with `init`
+  std::vector<double> rms_after_m;    // [K] ... with the fitted matrix
+  std::vector<double> vertices_used;  // [K] effective number of vertices, exp(entropy of the row)
+  int64_t samples = 0;                // N
+  double loss_before = 0, loss_after = 0;  // weighted mean squared distance (m^2)
+};
+
+/// Fits the regressor. A keypoint without any weighted target (one the detector never gives) keeps its `init`
+/// row (renormalised) and NaN residuals. Throws Error for bad shapes, negative or non-finite weights, non-finite
+/// targets where the weight is > 0, or no weighted target at all.
+RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor& targets, const at::Tensor& weight,
+                                    const at::Tensor& init, const RegressorFitOptions& options = {});
+
+/// Per keypoint root mean square distance (m) of `matrix` [K, V] applied to vertices [N, V, 3] from targets
+/// [N, K, 3] over weight [N, K] > 0 (NaN for a keypoint without targets): the held-out residual.
+std::vector<double> regressor_residuals(const at::Tensor& matrix, const at::Tensor& vertices,
+                                        const at::Tensor& targets, const at::Tensor& weight);
+
+}  // namespace skelformer
