@@ -39,3 +39,12 @@ if(SKELFORMER_BUILD_TESTS)
             ${PROJECT_SOURCE_DIR}/models)
   set_tests_properties(synth_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+
+# Every file-reading command on a corpus of broken inputs: exit 1 or 2, a message naming the file and the field,
+# nothing left at the output path (scripts/check_bad_inputs.sh, docs/bad_inputs.md).
+if(SKELFORMER_BUILD_TESTS)
+  add_test(NAME cli_bad_inputs
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_bad_inputs.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
+            ${PROJECT_SOURCE_DIR}/models)
+  set_tests_properties(cli_bad_inputs PROPERTIES TIMEOUT 600)
+endif()

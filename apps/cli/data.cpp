@@ -2,11 +2,16 @@
 // AMASS npz sequences. skelformer data refit: re-express motion clips in the pose convention of an IK network
 // trained on SMPL fits (ik/motion_refit.h) and write them as AMASS npz, with a per-joint report. skelformer data
 // pose-prior: fit the optimisation solvers' Gaussian-mixture pose prior (fit/pose_gmm.h) on training poses.
+//
+// Batches (bvh2amass into a folder, refit) are all or nothing: the clips are written into "<out>.partial" and moved
+// into the output folder only when every clip has been converted, so a clip that fails leaves the output folder as
+// it was (no half batch; the partial folder is removed). Rerunning a batch overwrites the clips of the same name.
 #include <torch/torch.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -42,6 +47,57 @@ struct DataArgs {
   GmmFitOptions gmm;
   int64_t samples = 200000;
 };
+
+// The output folder of a batch, staged: files go into "<out>.partial" (path()); commit() moves them into <out>
+// (made when missing); without commit() the partial folder is removed.
+class StagedFolder {
+ public:
+  StagedFolder(std::string out, const char* command)
+      : out_(without_trailing_slash(std::move(out))), partial_(out_ + ".partial") {
+    std::error_code ec;
+    fs::remove_all(partial_, ec);  // a previous run's leftovers
+    ec.clear();
+    fs::create_directories(partial_, ec);
+    SF_THROW_IF(ec || !fs::is_directory(partial_), "{} --out {}: cannot create the output folder ({}: {})", command,
+                out_, partial_, ec ? ec.message() : std::string("exists and is not a folder"));
+  }
+  StagedFolder(const StagedFolder&) = delete;
+  StagedFolder& operator=(const StagedFolder&) = delete;
+  ~StagedFolder() {
+    std::error_code ec;
+    if (!committed_) fs::remove_all(partial_, ec);
+  }
+  std::string path(const std::string& name) const { return (fs::path(partial_) / name).string(); }
+  void commit() {
+    std::error_code ec;
+    fs::create_directories(out_, ec);
+    SF_THROW_IF(ec || !fs::is_directory(out_), "{}: cannot create the output folder ({})", out_,
+                ec ? ec.message() : std::string("exists and is not a folder"));
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(partial_)) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      fs::rename(f, fs::path(out_) / f.filename(), ec);
+      SF_THROW_IF(ec, "{}: cannot move {} into the output folder ({})", out_, f.string(), ec.message());
+    }
+    fs::remove(partial_, ec);
+    committed_ = true;
+  }
+
+ private:
+  static std::string without_trailing_slash(std::string s) {
+    while (s.size() > 1 && s.back() == '/') s.pop_back();
+    return s;
+  }
+  std::string out_, partial_;
+  bool committed_ = false;
+};
+
+std::string join_paths(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
 
 int run_pose_prior(const DataArgs& a) {
   auto body = load_body_model(a.body_name);
@@ -88,9 +144,10 @@ int run_bvh2amass(const DataArgs& a) {
     }
   }
   std::sort(files.begin(), files.end());
-  SF_THROW_IF(files.empty(), "bvh2amass: no .bvh files in the inputs");
+  SF_THROW_IF(files.empty(), "bvh2amass: {}: no .bvh files (expected BVH clips or folders of them)", join_paths(inputs));
   const bool to_folder = files.size() > 1 || fs::is_directory(out);
-  if (to_folder) fs::create_directories(out);
+  std::optional<StagedFolder> staged;
+  if (to_folder) staged.emplace(out, "bvh2amass");
   auto body = load_body_model(a.body_name);
   Progress progress("bvh2amass", static_cast<int64_t>(files.size()), "clips");
   for (const auto& f : files) {
@@ -107,10 +164,11 @@ int run_bvh2amass(const DataArgs& a) {
     seq.fps = m.fps;
     seq.gender = "neutral";
     seq.has_finger_poses = false;  // BVH has no finger motion: written without pose_hand
-    const std::string dst = to_folder ? (fs::path(out) / (fs::path(f).stem().string() + ".npz")).string() : out;
+    const std::string dst = to_folder ? staged->path(fs::path(f).stem().string() + ".npz") : out;
     write_amass_npz(dst, seq);
     progress.advance();
   }
+  if (staged) staged->commit();
   progress.finish();
   log_info(fmt::format("bvh2amass: wrote {} sequence(s) (fingers at rest: BVH has none)", files.size()));
   return 0;
@@ -120,9 +178,10 @@ int run_refit(const DataArgs& a) {
   std::vector<std::string> files;
   for (const auto& p : a.inputs)
     for (auto& f : motion_files(p)) files.push_back(std::move(f));
-  SF_THROW_IF(files.empty(), "refit: no .bvh / .npz files in the inputs");
+  SF_THROW_IF(files.empty(), "refit: {}: no .bvh / .npz files (expected motion clips or folders of them)",
+              join_paths(a.inputs));
   SF_THROW_IF(fs::exists(a.out) && !fs::is_directory(a.out), "refit: --out '{}' exists and is not a folder", a.out);
-  fs::create_directories(a.out);
+  StagedFolder staged(a.out, "refit");
   auto body = load_body_model(a.body_name);
   const std::string wpath = resolve_weights_path(a.weights, SKELFORMER_SOURCE_DIR);
   IkSolver solver(load_skelformer_weights(wpath), body, wpath);
@@ -145,7 +204,7 @@ int run_refit(const DataArgs& a) {
     seq.fps = clip.fps;
     seq.gender = "neutral";
     seq.has_finger_poses = clip.has_hands;
-    write_amass_npz((fs::path(a.out) / (clip.name + ".npz")).string(), seq);
+    write_amass_npz(staged.path(clip.name + ".npz"), seq);
     change_sum += r.joint_change.to(torch::kDouble).sum(0);
     auto e = r.keypoint_error.contiguous();
     errors.insert(errors.end(), e.data_ptr<float>(), e.data_ptr<float>() + e.numel());
@@ -172,8 +231,9 @@ int run_refit(const DataArgs& a) {
                                                    {"p95", p95}, {"max", err.max().item<double>()}}},
                             {"joint_change_deg", joints},
                             {"clips", clips}};
+  write_file_atomic(staged.path("refit_summary.json"), summary.dump(1));
+  staged.commit();
   const auto summary_path = (fs::path(a.out) / "refit_summary.json").string();
-  write_file_atomic(summary_path, summary.dump(1));
   log_info(fmt::format("refit: {} clips, {} frames -> {}; keypoints kept to {:.2f} mm (median), {:.2f} mm (p95); "
                        "mean rotation change per body joint (deg):\n{}summary: {}",
                        files.size(), frames, a.out, median, p95, table, summary_path));
@@ -186,7 +246,8 @@ int run_data(const std::vector<std::string>& args) {
   DataArgs a;
   auto* b2a = app.add_subcommand("bvh2amass", "retarget BVH clips onto the body and write AMASS npz");
   b2a->add_option("inputs", a.inputs, "BVH files or folders")->required();
-  b2a->add_option("--out", a.out, "output .npz (one input file) or folder")->required();
+  b2a->add_option("--out", a.out, "output .npz (one input file) or folder (written only when every clip converts)")
+      ->required();
   b2a->add_option("--body", a.body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   b2a->add_option("--scale", a.scale, "file units -> metres (0 = CMU units)")->capture_default_str();
   b2a->add_option("--fps", a.fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();
@@ -195,7 +256,7 @@ int run_data(const std::vector<std::string>& args) {
       "refit", "re-express motion clips in the pose convention of IK weights trained on SMPL fits (AMASS npz out)");
   refit->add_option("inputs", a.inputs, "motion files (.bvh, AMASS .npz) or folders (recursive)")
       ->required();
-  refit->add_option("--out", a.out, "output folder: <clip>.npz per clip and refit_summary.json")->required();
+  refit->add_option("--out", a.out, "output folder: <clip>.npz per clip and refit_summary.json (written only when every clip refits)")->required();
   refit->add_option("--weights", a.weights, "IK weights whose convention the clips take (default: the shipped ones)");
   refit->add_option("--body", a.body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   refit->add_option("--fps", a.fps, "subsample to about this rate (0 = keep every frame)")->capture_default_str();

@@ -103,6 +103,11 @@ int run_solve(const std::vector<std::string>& args) {
 
   const auto t_start = std::chrono::steady_clock::now();
   auto k = read_keypoints3d_npz(in);
+  // The library answers frames without a visible keypoint with the mean pose; a file where every frame is like that
+  // has nothing to solve, so it is refused here rather than written as a result of mean poses.
+  SF_THROW_IF(std::none_of(k.confidence.begin(), k.confidence.end(), [&](float c) { return c > min_conf; }),
+              "{}: 'confidence': no visible keypoint in any frame (every confidence is <= --min-confidence {})", in,
+              min_conf);
   const std::string wpath = resolve_weights_path(weights, SKELFORMER_SOURCE_DIR);
   auto body = load_body_model(body_name);
   IkSolver solver(load_skelformer_weights(wpath), body, wpath, device == "cuda" ? at::kCUDA : at::kCPU);

@@ -14,6 +14,12 @@
 namespace skelformer::cli {
 namespace {
 
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
 int run_triangulate(const std::vector<std::string>& args) {
   CLI::App app{"Triangulate per-camera 2D keypoints into 3D keypoints (confidence-weighted DLT with view rejection)",
                "skelformer triangulate"};
@@ -79,7 +85,21 @@ int run_triangulate(const std::vector<std::string>& args) {
   const MultiViewKeypoints2D kp = read_keypoints2d(sources, ropt);
   log_info(fmt::format("{} cameras, {} views, {} frames, up to {} persons per view, layout {} ({} keypoints)",
                        cameras.size(), kp.cameras(), kp.frames, kp.persons, kp.layout, kp.num_keypoints));
-  const TriangulationResult res = triangulate_sequence(cameras, kp, topt, popt, true);
+  const std::string source_2d = join(sources);  // for the messages that concern both inputs
+  TriangulationResult res;
+  try {
+    res = triangulate_sequence(cameras, kp, topt, popt, true);
+  } catch (const Error& e) {  // e.g. cameras that do not match the 2D views
+    SF_THROW("{} with the 2D keypoints of {}: {}", calib, source_2d, e.what());
+  }
+  // Nothing triangulated (cameras paired with the wrong views, no person seen by two cameras ...): an error, and no
+  // file of missing points.
+  std::vector<std::string> camera_names;
+  for (const auto& c : cameras) camera_names.push_back(c.name);
+  SF_THROW_IF(res.persons.empty() || res.summary.points_valid == 0,
+              "{} with the 2D keypoints of {}: no keypoint could be triangulated in any of the {} frames (do the "
+              "calibration's cameras [{}] match the 2D views [{}]?)",
+              calib, source_2d, kp.frames, join(camera_names), join(kp.camera_names));
   const auto& names = get_layout(kp.layout).names;
   for (size_t n = 0; n < res.persons.size(); ++n) {
     std::string path = out;

@@ -16,14 +16,16 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 void Camera::validate(const std::string& context) const {
   const std::string who = context.empty() ? "camera '" + name + "'" : context + ": camera '" + name + "'";
-  SF_THROW_IF(!K.allFinite() || !R.allFinite() || !t.allFinite(), "{}: intrinsics, rotation or translation are not finite", who);
+  SF_THROW_IF(!K.allFinite(), "{}: 'matrix' (the intrinsics) is not finite", who);
+  SF_THROW_IF(!R.allFinite(), "{}: 'rotation' is not finite", who);
+  SF_THROW_IF(!t.allFinite(), "{}: 'translation' is not finite", who);
   SF_THROW_IF(K(0, 0) <= 0 || K(1, 1) <= 0, "{}: focal lengths must be positive (fx = {}, fy = {})", who, K(0, 0), K(1, 1));
   SF_THROW_IF(K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0 || K(2, 2) != 1,
               "{}: intrinsic matrix must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]", who);
   SF_THROW_IF((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-5 || R.determinant() < 0,
               "{}: rotation is not a proper rotation matrix (|R R^T - I| = {}, det = {})", who,
               (R * R.transpose() - Eigen::Matrix3d::Identity()).norm(), R.determinant());
-  for (double d : dist) SF_THROW_IF(!std::isfinite(d), "{}: distortion coefficients are not finite", who);
+  for (double d : dist) SF_THROW_IF(!std::isfinite(d), "{}: 'distortions' (the distortion coefficients) are not finite", who);
   if (fisheye)
     SF_THROW_IF(dist.size() > 4, "{}: fisheye distortion takes at most 4 coefficients (k1..k4), got {}", who, dist.size());
   else

@@ -64,6 +64,8 @@ std::vector<double> toml_numbers(const toml::node* n, const std::string& where, 
   for (const auto& e : *a) {
     auto d = e.value<double>();
     SF_THROW_IF(!d, "{}: field '{}' must hold numbers only", where, field);
+    SF_THROW_IF(!std::isfinite(*d), "{}: field '{}' holds {} at index {}, expected finite numbers", where, field, *d,
+                v.size());
     v.push_back(*d);
   }
   SF_THROW_IF(v.size() < min_n || v.size() > max_n, "{}: field '{}' has {} numbers, expected {}", where, field, v.size(),

@@ -122,6 +122,11 @@ TEST_F(CalibrationIo, TomlErrorsNameFileCameraAndField) {
   EXPECT_THROW(read_calibration((dir_ / "absent.toml").string()), Error);
   EXPECT_THROW(read_calibration(write("calib.txt", "x")), Error);
   EXPECT_THROW(read_calibration(write("empty.toml", "[metadata]\nerror = 0.0\n")), Error);
+  std::string nan = kToml;
+  nan.replace(nan.find("translation = [ 0.32, 0.95, 2.89]"), 33, "translation = [ 0.32, nan, 2.89]");
+  msg = expect_error([&] { read_calibration(write("nan.toml", nan)); });
+  EXPECT_NE(msg.find("nan.toml"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("translation"), std::string::npos) << msg;
 }
 
 TEST_F(CalibrationIo, ReadsEasyMocapIntriExtri) {

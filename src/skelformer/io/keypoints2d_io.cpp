@@ -67,7 +67,14 @@ void set_kp(float* d, double x, double y, double s) {
   d[2] = static_cast<float>(std::min(1.0, s));
 }
 
-double num_or_nan(const json& v) { return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN(); }
+// A number, or NaN for null (a missing value); anything else (a string, an array ...) is an error naming the file
+// and the field: it is a broken file, not a missing point.
+double num_or_nan(const json& v, const std::string& where, const std::string& field, size_t index) {
+  if (v.is_number()) return v.get<double>();
+  SF_THROW_IF(!v.is_null(), "{}: '{}'[{}] is {} {}, expected a number (or null for a missing value)", where, field,
+              index, v.type_name(), v.dump().substr(0, 40));
+  return std::numeric_limits<double>::quiet_NaN();
+}
 
 json parse_json_file(const std::string& path) {
   try {
@@ -82,7 +89,9 @@ void flat_triplets(const json& a, size_t k, float* dst, const std::string& where
   SF_THROW_IF(!a.is_array(), "{}: '{}' must be an array", where, field);
   SF_THROW_IF(a.size() != 3 * k, "{}: '{}' holds {} values, expected {} ({} keypoints x 3) for the layout", where, field,
               a.size(), 3 * k, k);
-  for (size_t i = 0; i < k; ++i) set_kp(dst + 3 * i, num_or_nan(a[3 * i]), num_or_nan(a[3 * i + 1]), num_or_nan(a[3 * i + 2]));
+  for (size_t i = 0; i < k; ++i)
+    set_kp(dst + 3 * i, num_or_nan(a[3 * i], where, field, 3 * i), num_or_nan(a[3 * i + 1], where, field, 3 * i + 1),
+           num_or_nan(a[3 * i + 2], where, field, 3 * i + 2));
 }
 
 int32_t person_id_of(const json& p) {
@@ -170,8 +179,9 @@ Person mmpose_instance(const json& inst, size_t K, const std::string& where) {
   for (size_t k = 0; k < K; ++k) {
     const json& xy = kps[k];
     SF_THROW_IF(!xy.is_array() || xy.size() < 2, "{}: keypoints[{}] must be [x, y]", where, k);
-    const double s = scores ? num_or_nan((*scores)[k]) : (xy.size() > 2 ? num_or_nan(xy[2]) : 1.0);
-    set_kp(p.kps.data() + 3 * k, num_or_nan(xy[0]), num_or_nan(xy[1]), s);
+    const double s = scores ? num_or_nan((*scores)[k], where, "keypoint_scores", k)
+                            : (xy.size() > 2 ? num_or_nan(xy[2], where, "keypoints", k) : 1.0);
+    set_kp(p.kps.data() + 3 * k, num_or_nan(xy[0], where, "keypoints", k), num_or_nan(xy[1], where, "keypoints", k), s);
   }
   return p;
 }
@@ -185,9 +195,10 @@ Person mediapipe_person(const json& lms, size_t K, const std::string& where) {
     const json& l = lms[k];
     SF_THROW_IF(!l.is_object(), "{}: landmark {} must be an object with x, y", where, k);
     double s = 1.0;
-    if (l.contains("visibility")) s = num_or_nan(l["visibility"]);
-    else if (l.contains("score")) s = num_or_nan(l["score"]);
-    set_kp(p.kps.data() + 3 * k, l.contains("x") ? num_or_nan(l["x"]) : NAN, l.contains("y") ? num_or_nan(l["y"]) : NAN, s);
+    auto value = [&](const char* key) { return num_or_nan(l[key], where, "landmarks", k); };
+    if (l.contains("visibility")) s = value("visibility");
+    else if (l.contains("score")) s = value("score");
+    set_kp(p.kps.data() + 3 * k, l.contains("x") ? value("x") : NAN, l.contains("y") ? value("y") : NAN, s);
   }
   return p;
 }
@@ -389,10 +400,15 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
   for (const auto& s : sources) {
     SF_THROW_IF(!path_exists(s), "{}: 2D keypoint source not found (missing camera folder or file?)", s);
     if (fs::is_directory(s) && !has_json_files(s)) {
-      std::vector<std::string> subs;
+      std::vector<std::string> subs, empty_subs;
       for (const auto& e : fs::directory_iterator(s))
-        if (e.is_directory() && has_json_files(e.path())) subs.push_back(e.path().string());
+        if (e.is_directory()) (has_json_files(e.path()) ? subs : empty_subs).push_back(e.path().string());
       SF_THROW_IF(subs.empty(), "{}: neither .json files nor camera sub-folders with .json files", s);
+      // A camera folder without any file would silently drop that camera (and pair the others with the wrong
+      // calibration cameras): name it.
+      std::sort(empty_subs.begin(), empty_subs.end());
+      SF_THROW_IF(!empty_subs.empty(), "{}: camera folder without .json files (the other camera folders of {} have "
+                  "one OpenPose file per frame)", empty_subs[0], s);
       std::sort(subs.begin(), subs.end(), [](const std::string& a, const std::string& b) {
         const int64_t na = last_number(fs::path(a).filename().string()), nb = last_number(fs::path(b).filename().string());
         return na != nb ? na < nb : a < b;

@@ -152,6 +152,33 @@ TEST_F(Keypoints2DIo, WrongKeypointCountMissingFolderUnknownLayout) {
   EXPECT_THROW(read_keypoints2d({(dir_ / "pose").string()}, o), Error);
 }
 
+TEST_F(Keypoints2DIo, AStringValueOrAnEmptyCameraFolderIsAnError) {
+  openpose_capture(2, 1);
+  Keypoints2DReadOptions o;
+  o.layout = "body25b";
+  std::string person = op_person(25, 0, 0.9);
+  person.replace(person.find("[0, 0, 0.9") + 1, 1, "\"abc\"");
+  const std::string bad = write("pose/cam02_json/trial_cam02.00000.json", R"({"people": [)" + person + "]}");
+  try {
+    read_keypoints2d({(dir_ / "pose").string()}, o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("pose_keypoints_2d"), std::string::npos) << e.what();
+  }
+  person = op_person(25, 0, 0.9);
+  person.replace(person.find("[0, 0, 0.9") + 1, 1, "null");  // null stays a missing value
+  write("pose/cam02_json/trial_cam02.00000.json", R"({"people": [)" + person + "]}");
+  EXPECT_EQ(read_keypoints2d({(dir_ / "pose").string()}, o).cameras(), 2);
+  fs::create_directories(dir_ / "pose/cam03_json");
+  try {
+    read_keypoints2d({(dir_ / "pose").string()}, o);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find((dir_ / "pose/cam03_json").string()), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(Keypoints2DIo, MmposePredictionsAndCocoResults) {
   std::string inst;
   auto instance = [](double base, double s) {

@@ -5,6 +5,7 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/npy.h"
+#include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
 
@@ -30,6 +31,8 @@ Keypoints3D read_keypoints3d_npz(const std::string& path) {
               "{}: 'keypoints' has shape {}, expected [F, K, 3] numbers", path, kp.shape_str());
   k.frames = kp.shape[0];
   k.num_keypoints = kp.shape[1];
+  SF_THROW_IF(k.frames < 1, "{}: 'keypoints' has shape {}: 0 frames, expected at least one frame", path,
+              kp.shape_str());
   for (double v : kp.to_doubles()) k.keypoints.push_back(static_cast<float>(v));
   const NpyArray& cf = npz_get(npz, "confidence", path, "[F, K] float in [0, 1]");
   SF_THROW_IF(cf.shape != std::vector<int64_t>({k.frames, k.num_keypoints}) || !cf.is_numeric(),
@@ -39,6 +42,15 @@ Keypoints3D read_keypoints3d_npz(const std::string& path) {
   const NpyArray& ly = npz_get(npz, "layout", path, "0-d string");
   SF_THROW_IF(!ly.is_string() || ly.numel() != 1, "{}: 'layout' must be one string", path);
   k.layout = ly.to_strings()[0];
+  int expected_k = 0;
+  try {
+    expected_k = get_layout(k.layout).size();
+  } catch (const Error& e) {
+    SF_THROW("{}: 'layout': {}", path, e.what());
+  }
+  SF_THROW_IF(k.num_keypoints != expected_k,
+              "{}: 'keypoints' has {} keypoints per frame but 'layout' '{}' has {}", path, k.num_keypoints,
+              k.layout, expected_k);
   const NpyArray& fp = npz_get(npz, "fps", path, "0-d float");
   SF_THROW_IF(!fp.is_numeric() || fp.numel() != 1, "{}: 'fps' must be one number", path);
   k.fps = fp.to_doubles()[0];

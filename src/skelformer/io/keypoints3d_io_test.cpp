@@ -81,5 +81,38 @@ TEST(Keypoints3DIo, ValidationNamesTheProblem) {
   fs::remove(p);
 }
 
+TEST(Keypoints3DIo, ZeroFramesAndKeypointsNotMatchingTheLayoutAreRefused) {
+  const fs::path p = fs::temp_directory_path() / ("sf_kp3d_layout_" + std::to_string(::getpid()) + ".npz");
+  auto write_k = [&](int64_t F, int64_t K, const std::string& layout) {
+    write_npz(p.string(), {{"keypoints", NpyArray::from_floats(std::vector<float>(F * K * 3, 0.f), {F, K, 3})},
+                           {"confidence", NpyArray::from_floats(std::vector<float>(F * K, 1.f), {F, K})},
+                           {"layout", NpyArray::scalar_string(layout)},
+                           {"fps", NpyArray::scalar_double(30)}});
+  };
+  auto message = [&] {
+    try {
+      read_keypoints3d_npz(p.string());
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  write_k(0, 25, "body25b");
+  std::string m = message();
+  EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+  EXPECT_NE(m.find("0 frames"), std::string::npos) << m;
+  write_k(2, 17, "body25b");
+  m = message();
+  EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+  EXPECT_NE(m.find("'layout' 'body25b' has 25"), std::string::npos) << m;
+  write_k(2, 17, "body99");
+  m = message();
+  EXPECT_NE(m.find(p.string()), std::string::npos) << m;
+  EXPECT_NE(m.find("body99"), std::string::npos) << m;
+  write_k(2, 17, "coco17");
+  EXPECT_EQ(read_keypoints3d_npz(p.string()).frames, 2);
+  fs::remove(p);
+}
+
 }  // namespace
 }  // namespace skelformer

@@ -66,6 +66,8 @@ MotionSequence read_amass_npz(const std::string& path) {
   m.poses = poses_to_smplh(raw, path + ":poses");
   m.poses_as_stored = raw.to(torch::kDouble);
   const int64_t F = m.poses.size(0);
+  SF_THROW_IF(F < 1, "{}: 'poses' has shape {}: 0 frames, expected at least one frame", path,
+              shape_string(raw.sizes()));
   if (npz.count("trans")) {
     m.trans = npy_to_tensor(npz.at("trans"), path + ":trans", torch::kDouble);
     check_shape(m.trans, {Dim("F", F), 3}, "trans", path);

@@ -139,6 +139,17 @@ TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("missing array 'poses'"), std::string::npos) << e.what();
   }
+  Npz no_frames;  // a 0-frame clip is refused when read, naming the file
+  no_frames["poses"] = tensor_to_npy(torch::zeros({0, 156}, torch::kDouble));
+  no_frames["trans"] = tensor_to_npy(torch::zeros({0, 3}, torch::kDouble));
+  write_npz(path, no_frames);
+  try {
+    read_amass_npz(path);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0 frames"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

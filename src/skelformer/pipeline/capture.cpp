@@ -266,6 +266,17 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
   CalibrationReadOptions copt;
   copt.units = opt.calibration_units;
   const std::vector<Camera> cameras = read_calibration(opt.calibration, copt);
+  // One video per calibrated camera, checked before the (slow) detection.
+  SF_THROW_IF(from <= CaptureStage::kDetect && !opt.videos.empty() && opt.videos.size() != cameras.size(),
+              "{}: the calibration has {} cameras but --videos gives {} videos (expected one video per camera, in the "
+              "calibration's camera order)", opt.calibration, cameras.size(), opt.videos.size());
+  // The 2D input, for messages that concern the calibration and the 2D keypoints together.
+  std::string source_2d = P.keypoints2d;
+  if (from <= CaptureStage::kDetect) {
+    const auto& list = opt.videos.empty() ? opt.keypoints2d : opt.videos;
+    source_2d.clear();
+    for (const auto& x : list) source_2d += (source_2d.empty() ? "" : ", ") + x;
+  }
 
   CaptureSummary sum;
   sum.cameras = static_cast<int64_t>(cameras.size());
@@ -335,7 +346,12 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     const auto t0 = Clock::now();
     PersonSelectionOptions ps = opt.person_selection;
     ps.max_persons = 1;
-    TriangulationResult tr = triangulate_sequence(cameras, kp2, opt.triangulation, ps, true);
+    TriangulationResult tr;
+    try {
+      tr = triangulate_sequence(cameras, kp2, opt.triangulation, ps, true);
+    } catch (const Error& e) {  // e.g. cameras that do not match the 2D views: name both inputs
+      SF_THROW("{} with the 2D keypoints of {}: {}", opt.calibration, source_2d, e.what());
+    }
     if (tr.persons.empty()) {  // nobody in any frame: an all-missing sequence, so the error names the frames
       k3.layout = kp2.layout;
       k3.frames = kp2.frames;

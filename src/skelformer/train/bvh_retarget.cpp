@@ -95,6 +95,8 @@ RetargetedMotion retarget_bvh(const BvhMotion& bvh, const BodyModel& body, const
               "skeleton is mapped",
               what);
   SF_THROW_IF(opt.step < 1 || opt.first < 0, "{}: retarget step must be >= 1 and first >= 0", what);
+  SF_THROW_IF(bvh.num_frames <= opt.first, "{}: 'Frames:' is {}, expected more than {} frame(s) of motion", what,
+              bvh.num_frames, opt.first);
   const double scale = opt.scale > 0 ? opt.scale : kCmuUnitsToMetres;
   const auto& parents = body.parents;
 

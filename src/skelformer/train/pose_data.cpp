@@ -134,7 +134,11 @@ PoseData load_pose_data(const std::vector<std::string>& paths, const BodyModel& 
     files.push_back(motion_files(p));
     n_files += static_cast<int64_t>(files.back().size());
   }
-  SF_THROW_IF(n_files == 0, "no .bvh or .npz motion files under the training data paths");
+  if (n_files == 0) {
+    std::string list;
+    for (const auto& p : paths) list += (list.empty() ? "" : ", ") + p;
+    SF_THROW("{}: no .bvh or .npz motion files (expected motion clips in the training data paths)", list);
+  }
   const auto val_names = opt.validation_clips.empty() ? default_validation_clips() : opt.validation_clips;
   PoseData d;
   std::vector<at::Tensor> train, hands;

@@ -189,7 +189,12 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     SF_THROW_IF(!torch::cuda::is_available(), "train: --device cuda but this LibTorch has no usable CUDA device");
     device = at::kCUDA;
   }
-  fs::create_directories(opt.out_dir);
+  {
+    std::error_code ec;
+    fs::create_directories(opt.out_dir, ec);
+    SF_THROW_IF(ec || !fs::is_directory(opt.out_dir), "{}: cannot create the training output folder (--out): {}",
+                opt.out_dir, ec ? ec.message() : std::string("it exists and is not a folder"));
+  }
   const std::string last = opt.out_dir + "/last.pt", last_optim = opt.out_dir + "/last.optim.pt",
                     state_path = opt.out_dir + "/state.json", best_path = opt.out_dir + "/best.pt";
 
