@@ -133,6 +133,7 @@ int run_regressor(const std::vector<std::string>& args) {
   int64_t samples = 10000;
   double holdout = 0.2, time_limit = 0;
   uint64_t seed = 1;
+  bool learn_hands = false;
   RegressorFitOptions ro;
   StudioRig rig;
   rig.distance = 3.0;
@@ -142,12 +143,15 @@ int run_regressor(const std::vector<std::string>& args) {
   fit->add_option("--samples", samples, "rendered bodies (four views each)")->check(CLI::PositiveNumber)->capture_default_str();
   fit->add_option("--holdout", holdout, "share of the bodies held out for the residuals")->capture_default_str();
   fit->add_option("--temperature", ro.temperature, "softmax temperature T")->capture_default_str();
+  fit->add_option("--outlier", ro.outlier_m, "targets farther than this (m) from the anatomical keypoint are left out "
+                  "(0 = none)")->capture_default_str();
   fit->add_option("--iterations", ro.iterations, "L-BFGS iterations")->capture_default_str();
   fit->add_option("--time-limit", time_limit, "stop rendering after this many seconds (0 = none)")->capture_default_str();
   fit->add_option("--distance", rig.distance, "camera distance (m)")->capture_default_str();
   fit->add_option("--models", models, "detector model directory (default: $SKELFORMER_MODELS, else <source>/models)");
   fit->add_option("--model", model, "pose landmark model")->check(CLI::IsMember({"lite", "full", "heavy"}))->capture_default_str();
   fit->add_option("--seed", seed, "random seed")->capture_default_str();
+  fit->add_flag("--learn-hands", learn_hands, "also replace the hand keypoints' rows (by default they keep the anatomical ones)");
   fit->add_option("--pairs-out", pairs_out, "also save the (vertices, triangulated keypoints) pairs to this npz");
   fit->add_option("--pairs", pairs_in, "fit on pairs saved by --pairs-out instead of rendering");
   if (int rc = parse_args(app, args); rc >= 0) return rc;
@@ -188,26 +192,47 @@ int run_regressor(const std::vector<std::string>& args) {
   const auto& anat = body.keypoint_regressors.at(kLayout);
   auto res = fit_keypoint_regressor(p.vertices.slice(0, 0, n_fit), p.targets.slice(0, 0, n_fit),
                                     p.weight.slice(0, 0, n_fit), anat.matrix.to(torch::kCPU, torch::kFloat), ro);
-  auto hv = p.vertices.slice(0, n_fit), ht = p.targets.slice(0, n_fit), hw = p.weight.slice(0, n_fit);
+  auto hv = p.vertices.slice(0, n_fit), ht = p.targets.slice(0, n_fit);
+  // The held-out targets through the same gate (around the anatomical keypoints), so that before and after
+  // are measured on the same targets.
+  auto hw = gate_targets(anat.matrix.to(torch::kCPU, torch::kFloat), hv, ht, p.weight.slice(0, n_fit), ro.outlier_m);
   auto held_before = regressor_residuals(anat.matrix.to(torch::kCPU, torch::kFloat), hv, ht, hw);
   auto held_after = regressor_residuals(res.matrix, hv, ht, hw);
+  // The hands keep their anatomical rows unless asked: on a held-out rendered motion the detector's hand points
+  // lay closer to the anatomical hand keypoints (docs/synth.md), the triangulated hand detections being the
+  // noisiest targets.
+  if (!learn_hands) {
+    auto m = res.matrix.clone();
+    auto a = anat.matrix.to(torch::kCPU, torch::kFloat);
+    for (int k : body_part_keypoints(anat.names, "hands")) {
+      m[k].copy_(a[k]);
+      res.median_after_m[k] = res.median_before_m[k];
+      res.vertices_used[k] = NAN;  // the anatomical row
+    }
+    res.matrix = m;
+    held_after = regressor_residuals(res.matrix, hv, ht, hw);
+  }
   auto found = (p.weight > 0).to(torch::kFloat).mean(0);
   std::printf("regressor fit: %lld bodies (%lld fitted, %lld held out), T = %g\n", static_cast<long long>(N),
               static_cast<long long>(n_fit), static_cast<long long>(n_hold), ro.temperature);
-  std::printf("%-18s %8s %9s %14s %14s %14s %14s\n", "keypoint", "found %", "vertices", "fit rms before",
-              "fit rms after", "held-out bef.", "held-out aft.");
+  if (!learn_hands) std::printf("the hands keep the anatomical rows (vertices: nan; --learn-hands replaces them)\n");
+  std::printf("median distance of the regressed keypoints from the triangulated detections (targets farther than "
+              "%.0f mm from the anatomical keypoint left out as gross errors)\n", 1000 * ro.outlier_m);
+  std::printf("%-18s %8s %9s %9s %12s %12s %12s %12s\n", "keypoint", "found %", "outlier %", "vertices",
+              "fit before", "fit after", "held-out bef", "held-out aft");
   for (int64_t k = 0; k < static_cast<int64_t>(anat.names.size()); ++k)
-    std::printf("%-18s %8.1f %9.1f %11.1f mm %11.1f mm %11.1f mm %11.1f mm\n", anat.names[k].c_str(),
-                100.0 * found[k].item<float>(), res.vertices_used[k], 1000 * res.rms_before_m[k],
-                1000 * res.rms_after_m[k], 1000 * held_before[k], 1000 * held_after[k]);
+    std::printf("%-18s %8.1f %9.1f %9.1f %9.1f mm %9.1f mm %9.1f mm %9.1f mm\n", anat.names[k].c_str(),
+                100.0 * found[k].item<float>(), 100.0 * res.outlier_share[k], res.vertices_used[k],
+                1000 * res.median_before_m[k], 1000 * res.median_after_m[k], 1000 * held_before[k],
+                1000 * held_after[k]);
   auto mean_finite = [](const std::vector<double>& v) {
     double s = 0;
     int n = 0;
     for (double x : v) if (std::isfinite(x)) s += x, ++n;
     return n ? s / n : NAN;
   };
-  std::printf("mean held-out rms: %.1f mm before, %.1f mm after\n", 1000 * mean_finite(held_before),
-              1000 * mean_finite(held_after));
+  std::printf("mean over keypoints of the held-out median: %.1f mm before, %.1f mm after\n",
+              1000 * mean_finite(held_before), 1000 * mean_finite(held_after));
   BodyModel outb = body;
   // A body that already has a learned regressor keeps its anatomical one.
   outb.keypoint_regressors.emplace(std::string(kLayout) + "_anatomical", anat);

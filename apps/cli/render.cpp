@@ -14,10 +14,7 @@
 #include "skelformer/io/motion_io.h"
 #include "skelformer/render/mesh_render.h"
 #include "skelformer/synth/studio.h"
-#if __has_include("skelformer/body/demo_poses.h")
 #include "skelformer/body/demo_poses.h"
-#define SKELFORMER_CLI_HAVE_DEMO_POSES 1
-#endif
 
 namespace skelformer::cli {
 namespace {
@@ -62,9 +59,7 @@ int run_render(const std::vector<std::string>& args) {
   app.add_option("--poses", poses_path, "AMASS-layout .npz (poses [F, 72|156|165], optional betas, trans)");
   app.add_option("--frames", frames_str, "Frames of --poses to render, comma-separated")->capture_default_str();
   app.add_flag("--rest", rest, "Also render the rest pose (first panel); the default when --poses is not given");
-#ifdef SKELFORMER_CLI_HAVE_DEMO_POSES
   app.add_flag("--demo", demo, "Render the built-in demo poses (rest, walk, reach) instead of --poses");
-#endif
   app.add_option("--calib", calibration,
                  "Render through these cameras (TOML, JSON, OpenCV YAML/XML) at their resolution, with a floor and "
                  "person colours; --out is then a folder of <camera>_<frame>.png");
@@ -83,9 +78,7 @@ int run_render(const std::vector<std::string>& args) {
   };
   const int64_t J = m.num_joints();
   if (rest || (poses_path.empty() && !demo)) add_panels(pose_vertices(m, torch::zeros({1, 3 * J}), {}, {}));
-#ifdef SKELFORMER_CLI_HAVE_DEMO_POSES
   if (demo) add_panels(pose_vertices(m, demo_poses(), {}, demo_trans()));
-#endif
   if (!poses_path.empty()) {
     MotionSequence seq = read_amass_npz(poses_path);
     auto frames = parse_frames(frames_str);

@@ -11,10 +11,7 @@
 #include <numeric>
 #include <set>
 
-#if __has_include("skelformer/keypoints/layout.h")
 #include "skelformer/keypoints/layout.h"
-#define SF_HAVE_KEYPOINTS 1
-#endif
 
 namespace skelformer {
 namespace {
@@ -184,9 +181,7 @@ TEST(DefaultBody, KeypointRegressors) {
     EXPECT_LT((r.matrix.sum(1) - 1).abs().max().item<float>(), 1e-5f);
     // sparse rows
     EXPECT_LE((r.matrix > 0).sum(1).max().item<int64_t>(), 80);
-#ifdef SF_HAVE_KEYPOINTS
     EXPECT_EQ(r.names, get_layout(layout).names) << layout;
-#endif
     // regressed rest keypoints are the designed anatomical anchors (within 1 mm)
     const auto anchors = default_body::layout_anchors(layout);
     const auto K = r.matrix.matmul(m.v_template);

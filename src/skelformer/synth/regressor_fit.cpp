@@ -20,12 +20,33 @@ std::pair<at::Tensor, at::Tensor> weighted_sq(const at::Tensor& W, const at::Ten
   return {(sq * w).sum(0), w.sum(0)};
 }
 
+// Per keypoint median of the distances where w > 0 ([K], NaN where none).
+std::vector<double> medians(const at::Tensor& W, const at::Tensor& V, const at::Tensor& y, const at::Tensor& w) {
+  auto d = (torch::einsum("kv,nvd->nkd", {W, V}) - y).norm(2, -1);  // [N, K]
+  std::vector<double> out;
+  for (int64_t k = 0; k < d.size(1); ++k) {
+    auto sel = d.select(1, k).masked_select(w.select(1, k) > 0);
+    out.push_back(sel.numel() > 0 ? sel.median().item<double>() : NAN);
+  }
+  return out;
+}
+
 }  // namespace
+
+at::Tensor gate_targets(const at::Tensor& reference, const at::Tensor& vertices, const at::Tensor& targets,
+                        const at::Tensor& weight, double outlier_m) {
+  torch::NoGradGuard ng;
+  if (!(outlier_m > 0)) return weight;
+  auto y = torch::where((weight > 0).unsqueeze(-1), targets.to(torch::kFloat), torch::zeros({}, torch::kFloat));
+  auto d = (torch::einsum("kv,nvd->nkd", {reference.to(torch::kFloat), vertices.to(torch::kFloat)}) - y).norm(2, -1);
+  return torch::where(d <= outlier_m, weight.to(torch::kFloat), torch::zeros({}, torch::kFloat));
+}
 
 void RegressorFitOptions::validate() const {
   SF_THROW_IF(!(temperature > 0), "regressor fit: temperature {} (expected > 0)", temperature);
   SF_THROW_IF(iterations < 1, "regressor fit: iterations {} (expected >= 1)", iterations);
   SF_THROW_IF(!(init_floor > 0 && init_floor < 1), "regressor fit: init_floor {} (expected in (0, 1))", init_floor);
+  SF_THROW_IF(!(outlier_m >= 0), "regressor fit: outlier_m {} (expected >= 0)", outlier_m);
 }
 
 RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor& targets, const at::Tensor& weight,
@@ -43,11 +64,19 @@ RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor
   SF_THROW_IF(((w > 0).logical_and(torch::isfinite(targets).all(-1).logical_not())).any().item<bool>(),
               "regressor fit: a target with weight > 0 is not finite");
   auto y = torch::where((w > 0).unsqueeze(-1), targets.to(torch::kFloat), torch::zeros({}, torch::kFloat));
+  RegressorFit fit;
+  {
+    auto gated = gate_targets(init, V, y, w, o.outlier_m);
+    auto all = w.sum(0);
+    auto share = torch::where(all > 0, 1 - gated.sum(0) / all.clamp_min(1e-30), torch::zeros({}, torch::kFloat))
+                     .contiguous();
+    fit.outlier_share.assign(share.data_ptr<float>(), share.data_ptr<float>() + share.numel());
+    w = gated;
+  }
   auto wsum = w.sum(0);
   SF_THROW_IF(!(wsum > 0).any().item<bool>(), "regressor fit: no keypoint has a weighted target");
   SF_THROW_IF((init < 0).any().item<bool>(), "regressor fit: the initial regressor has negative weights");
 
-  RegressorFit fit;
   fit.samples = V.size(0);
   const double T = o.temperature;
   // phi = T log(init), so that softmax(phi / T) starts at the (renormalised) initial regressor.
@@ -58,6 +87,7 @@ RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor
     fit.loss_before = s.sum().item<double>() / total_w;
     auto rms = torch::where(n > 0, (s / n.clamp_min(1e-30)).sqrt(), torch::full({}, NAN)).contiguous();
     fit.rms_before_m.assign(rms.data_ptr<float>(), rms.data_ptr<float>() + rms.numel());
+    fit.median_before_m = medians(init.to(torch::kFloat), V, y, w);
   }
   torch::optim::LBFGS lbfgs({phi}, torch::optim::LBFGSOptions(1.0)
                                        .max_iter(o.iterations)
@@ -87,6 +117,7 @@ RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor
   fit.loss_after = s.sum().item<double>() / total_w;
   auto rms = torch::where(n > 0, (s / n.clamp_min(1e-30)).sqrt(), torch::full({}, NAN)).contiguous();
   fit.rms_after_m.assign(rms.data_ptr<float>(), rms.data_ptr<float>() + rms.numel());
+  fit.median_after_m = medians(W, V, y, w);
   auto ent = (-(W * W.clamp_min(1e-30).log()).sum(1)).exp().contiguous();
   fit.vertices_used.assign(ent.data_ptr<float>(), ent.data_ptr<float>() + ent.numel());
   fit.matrix = W;
@@ -102,9 +133,7 @@ std::vector<double> regressor_residuals(const at::Tensor& matrix, const at::Tens
   torch::NoGradGuard ng;
   auto w = weight.to(torch::kFloat);
   auto y = torch::where((w > 0).unsqueeze(-1), targets.to(torch::kFloat), torch::zeros({}, torch::kFloat));
-  auto [s, n] = weighted_sq(matrix.to(torch::kFloat), vertices.to(torch::kFloat), y, w);
-  auto rms = torch::where(n > 0, (s / n.clamp_min(1e-30)).sqrt(), torch::full({}, NAN)).to(torch::kDouble).contiguous();
-  return std::vector<double>(rms.data_ptr<double>(), rms.data_ptr<double>() + rms.numel());
+  return medians(matrix.to(torch::kFloat), vertices.to(torch::kFloat), y, w);
 }
 
 }  // namespace skelformer

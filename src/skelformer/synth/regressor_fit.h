@@ -2,7 +2,9 @@
 // mesh vertices, W_k = softmax(phi_k / T) over the V vertices, so that every row is non-negative and sums to 1
 // without a penalty, and the temperature T sets how many vertices share a keypoint. phi is fitted by L-BFGS to
 // pairs (posed vertices, target keypoints), e.g. a detector's triangulated keypoints on rendered bodies
-// (skelformer regressor fit), minimising the weighted mean squared distance of W V_n from the targets.
+// (skelformer regressor fit), minimising the weighted mean squared distance of W V_n from the targets. Targets
+// farther than `outlier_m` from the initial regressor's keypoint are gross detection or triangulation errors
+// (a swapped side, a hand found on the wrong arm) and are left out (gate_targets).
 //
 //   vertices [N, V, 3] float (metres)    targets [N, K, 3] (metres; any value where weight is 0)
 //   weight   [N, K] >= 0 (0 = missing)   init [K, V] rows summing to 1 (the start, e.g. the anatomical regressor)
@@ -20,14 +22,18 @@ struct RegressorFitOptions {
   double temperature = 10.0;  // T of softmax(phi / T)
   int iterations = 200;       // L-BFGS iterations (function evaluations are bounded by 1.25x this)
   double init_floor = 1e-6;   // init weights below this start at this weight (log of 0 is not a start)
+  double outlier_m = 0.15;    // targets farther than this from the initial regressor's keypoint are left out
+                              // (0 = keep every target)
   bool progress = true;       // a progress line on stderr
   void validate() const;
 };
 
 struct RegressorFit {
   at::Tensor matrix;                  // [K, V] float, rows sum to 1
-  std::vector<double> rms_before_m;   // [K] root mean square distance to the targets with `init`
+  std::vector<double> rms_before_m;   // [K] root mean square distance to the kept targets with `init`
   std::vector<double> rms_after_m;    // [K] ... with the fitted matrix
+  std::vector<double> median_before_m, median_after_m;  // [K] median distance to the kept targets
+  std::vector<double> outlier_share;  // [K] share of the weighted targets left out by the gate
   std::vector<double> vertices_used;  // [K] effective number of vertices, exp(entropy of the row)
   int64_t samples = 0;                // N
   double loss_before = 0, loss_after = 0;  // weighted mean squared distance (m^2)
@@ -39,8 +45,13 @@ struct RegressorFit {
 RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor& targets, const at::Tensor& weight,
                                     const at::Tensor& init, const RegressorFitOptions& options = {});
 
-/// Per keypoint root mean square distance (m) of `matrix` [K, V] applied to vertices [N, V, 3] from targets
-/// [N, K, 3] over weight [N, K] > 0 (NaN for a keypoint without targets): the held-out residual.
+/// weight [N, K] with 0 where the target is farther than outlier_m from `reference` [K, V] applied to the vertices
+/// (outlier_m <= 0: weight unchanged).
+at::Tensor gate_targets(const at::Tensor& reference, const at::Tensor& vertices, const at::Tensor& targets,
+                        const at::Tensor& weight, double outlier_m);
+
+/// Per keypoint median distance (m) of `matrix` [K, V] applied to vertices [N, V, 3] from targets [N, K, 3]
+/// over weight [N, K] > 0 (NaN for a keypoint without targets): the held-out residual.
 std::vector<double> regressor_residuals(const at::Tensor& matrix, const at::Tensor& vertices,
                                         const at::Tensor& targets, const at::Tensor& weight);
 

@@ -178,6 +178,7 @@ TEST(RegressorFit, RecoversAPlantedSoftmaxRegressor) {
   RegressorFitOptions o;
   o.iterations = 300;
   o.progress = false;
+  o.outlier_m = 0;  // unit-scale synthetic data: no gate here (the next test covers it)
   auto fit = fit_keypoint_regressor(verts.slice(0, 0, 300), targets.slice(0, 0, 300), weight.slice(0, 0, 300), init, o);
   EXPECT_LT(fit.loss_after, 1e-3 * fit.loss_before);
   EXPECT_TRUE(torch::allclose(fit.matrix.sum(1), torch::ones({K}), 1e-5, 1e-5));
@@ -197,6 +198,32 @@ TEST(RegressorFit, RecoversAPlantedSoftmaxRegressor) {
   EXPECT_LT((part.matrix[1] - planted[1]).abs().max().item<float>(), 0.05f);
   EXPECT_THROW(fit_keypoint_regressor(verts.slice(0, 0, 300), targets.slice(0, 0, 300), torch::zeros({300, K}), init, o),
                Error);
+}
+
+TEST(RegressorFit, GrossTargetErrorsAreGatedOut) {
+  torch::manual_seed(4);
+  const int64_t N = 300, V = 30, K = 3;
+  auto verts = torch::randn({N, V, 3}) * 0.3;
+  auto planted = torch::zeros({K, V});
+  for (int64_t k = 0; k < K; ++k) planted[k][5 * k] = 0.7, planted[k][5 * k + 2] = 0.3;
+  auto targets = torch::einsum("kv,nvd->nkd", {planted, verts});
+  // 5 % of the targets are gross errors, 5 m off.
+  auto bad = torch::rand({N, K}) < 0.05;
+  targets.select(2, 0).add_(bad.to(torch::kFloat) * 5.0);
+  auto weight = torch::ones({N, K});
+  auto init = torch::full({K, V}, 1.0 / V);
+  RegressorFitOptions o;
+  o.iterations = 300;
+  o.progress = false;
+  o.outlier_m = 2.0;
+  auto fit = fit_keypoint_regressor(verts, targets, weight, init, o);
+  EXPECT_LT((fit.matrix - planted).abs().max().item<float>(), 0.05f);
+  const double share = bad.to(torch::kFloat).mean().item<double>();
+  for (int64_t k = 0; k < K; ++k) EXPECT_NEAR(fit.outlier_share[k], share, 0.03) << k;
+  // Without the gate the errors pull the fit away.
+  o.outlier_m = 0;
+  auto raw = fit_keypoint_regressor(verts, targets, weight, init, o);
+  EXPECT_GT((raw.matrix - planted).abs().max().item<float>(), 0.05f);
 }
 
 }  // namespace
