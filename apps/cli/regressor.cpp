@@ -233,6 +233,9 @@ int run_regressor(const std::vector<std::string>& args) {
   };
   std::printf("mean over keypoints of the held-out median: %.1f mm before, %.1f mm after\n",
               1000 * mean_finite(held_before), 1000 * mean_finite(held_after));
+  std::printf("non-zero weights: %lld (anatomical %lld); weights below %g pruned\n",
+              static_cast<long long>((res.matrix > 0).sum().item<int64_t>()),
+              static_cast<long long>((anat.matrix > 0).sum().item<int64_t>()), ro.prune);
   BodyModel outb = body;
   // A body that already has a learned regressor keeps its anatomical one.
   outb.keypoint_regressors.emplace(std::string(kLayout) + "_anatomical", anat);

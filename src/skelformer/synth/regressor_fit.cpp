@@ -47,6 +47,7 @@ void RegressorFitOptions::validate() const {
   SF_THROW_IF(iterations < 1, "regressor fit: iterations {} (expected >= 1)", iterations);
   SF_THROW_IF(!(init_floor > 0 && init_floor < 1), "regressor fit: init_floor {} (expected in (0, 1))", init_floor);
   SF_THROW_IF(!(outlier_m >= 0), "regressor fit: outlier_m {} (expected >= 0)", outlier_m);
+  SF_THROW_IF(!(prune >= 0 && prune < 0.5), "regressor fit: prune {} (expected in [0, 0.5))", prune);
 }
 
 RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor& targets, const at::Tensor& weight,
@@ -112,7 +113,15 @@ RegressorFit fit_keypoint_regressor(const at::Tensor& vertices, const at::Tensor
     });
   }
   progress.finish();
-  auto W = torch::softmax(phi.detach() / T, 1).contiguous();
+  auto W = torch::softmax(phi.detach() / T, 1);
+  if (o.prune > 0) {
+    // Each row keeps at least its largest weight, so no row can vanish.
+    auto keep = (W >= o.prune).logical_or(W == std::get<0>(W.max(1, true)));
+    W = torch::where(keep, W, torch::zeros({}, W.options()));
+    W = W / W.sum(1, true);
+  }
+  W = W.contiguous();
+  fit.nonzeros = (W > 0).sum().item<int64_t>();
   auto [s, n] = weighted_sq(W, V, y, w);
   fit.loss_after = s.sum().item<double>() / total_w;
   auto rms = torch::where(n > 0, (s / n.clamp_min(1e-30)).sqrt(), torch::full({}, NAN)).contiguous();

@@ -22,6 +22,9 @@ struct RegressorFitOptions {
   double temperature = 10.0;  // T of softmax(phi / T)
   int iterations = 200;       // L-BFGS iterations (function evaluations are bounded by 1.25x this)
   double init_floor = 1e-6;   // init weights below this start at this weight (log of 0 is not a start)
+  double prune = 1e-3;        // final weights below this are set to 0 and the rows renormalised: a softmax row is
+                              // dense (every vertex gets a little), while the compact skinning of the fits and
+                              // the training loss (fit/body_subset.h) cost in proportion to the vertices used
   double outlier_m = 0.15;    // targets farther than this from the initial regressor's keypoint are left out
                               // (0 = keep every target)
   bool progress = true;       // a progress line on stderr
@@ -35,6 +38,7 @@ struct RegressorFit {
   std::vector<double> median_before_m, median_after_m;  // [K] median distance to the kept targets
   std::vector<double> outlier_share;  // [K] share of the weighted targets left out by the gate
   std::vector<double> vertices_used;  // [K] effective number of vertices, exp(entropy of the row)
+  int64_t nonzeros = 0;               // weights kept after pruning, all rows
   int64_t samples = 0;                // N
   double loss_before = 0, loss_after = 0;  // weighted mean squared distance (m^2)
 };

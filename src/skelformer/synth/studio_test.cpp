@@ -183,6 +183,9 @@ TEST(RegressorFit, RecoversAPlantedSoftmaxRegressor) {
   EXPECT_LT(fit.loss_after, 1e-3 * fit.loss_before);
   EXPECT_TRUE(torch::allclose(fit.matrix.sum(1), torch::ones({K}), 1e-5, 1e-5));
   EXPECT_LT((fit.matrix - planted).abs().max().item<float>(), 0.05f);
+  // Pruned: a softmax row is dense, the fitted rows keep only the weights that matter.
+  EXPECT_LE(fit.nonzeros, K * 8);
+  EXPECT_EQ(fit.nonzeros, (fit.matrix > 0).sum().item<int64_t>());
   auto held = regressor_residuals(fit.matrix, verts.slice(0, 300), targets.slice(0, 300), weight.slice(0, 300));
   for (int64_t k = 0; k < K; ++k) {
     EXPECT_LT(held[k], 0.02) << k;
