@@ -5,6 +5,7 @@
 // learned regressor as its `wholebody65` layout (what train, solve and synth use when given that body) and the
 // regressor it had as `wholebody65_anatomical` (for OpenPose files or exact mocap keypoints).
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <torch/torch.h>
 
 #include <chrono>
@@ -33,14 +34,11 @@ namespace {
 
 constexpr const char* kLayout = "wholebody65";
 
+// The renderer's RGB image as the 8-bit BGR frame the detector reads (as OpenCV decodes a video).
 cv::Mat bgr_of(const Image& im) {
-  cv::Mat m(im.height, im.width, CV_8UC3);
-  for (int y = 0; y < im.height; ++y) {
-    const uint8_t* s = im.at(0, y);
-    uint8_t* d = m.ptr<uint8_t>(y);
-    for (int x = 0; x < im.width; ++x, s += 3, d += 3) d[0] = s[2], d[1] = s[1], d[2] = s[0];
-  }
-  return m;
+  cv::Mat bgr;
+  cv::cvtColor(cv::Mat(im.height, im.width, CV_8UC3, const_cast<uint8_t*>(im.rgb.data())), bgr, cv::COLOR_RGB2BGR);
+  return bgr;
 }
 
 struct Pairs {
