@@ -129,6 +129,39 @@ void remove_output(const std::string& path) {
   SF_THROW_IF(ec && fs::exists(path), "{}: cannot remove the previous run's output ({})", path, ec.message());
 }
 
+// The folder outputs (openpose/, overlay/) are written under this name and renamed when complete.
+std::string partial_name(const std::string& dir) { return dir + ".partial"; }
+
+// Moves a completely written folder into place (the previous one was removed when this run started).
+void commit_folder(const std::string& partial, const std::string& dir) {
+  remove_output(dir);
+  std::error_code ec;
+  fs::rename(partial, dir, ec);
+  SF_THROW_IF(ec, "{}: cannot move the finished folder {} into place ({})", dir, partial, ec.message());
+}
+
+// What an interrupted run (killed, power lost) leaves besides complete files: the temporaries of the atomic
+// writes (`<output>.tmp.<pid>`), motion.npz's staging file and the folders still being written. None is an
+// output; each is removed before a run starts, whatever stage it starts from.
+void remove_interrupted_leftovers(const CapturePaths& P) {
+  std::vector<std::string> names;
+  for (const auto& p : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.glb, P.summary})
+    names.push_back(fs::path(p).filename().string());
+  std::vector<fs::path> stale = {partial_name(P.openpose_dir), partial_name(P.overlay_dir), P.motion + ".staged.npz"};
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(P.dir, ec)) {
+    const std::string n = e.path().filename().string();
+    for (const auto& out : names)
+      if (n.size() > out.size() + 5 && n.compare(0, out.size() + 5, out + ".tmp.") == 0) stale.push_back(e.path());
+    if (n.rfind("motion.npz.staged.npz.tmp.", 0) == 0) stale.push_back(e.path());
+  }
+  for (const auto& p : stale)
+    if (fs::exists(fs::symlink_status(p))) {
+      log_info(fmt::format("capture: removing {}, left by an interrupted run", p.string()));
+      remove_output(p.string());
+    }
+}
+
 // The 0-d string `layout` of an npz (to read the project's own 2D npz back without being told its layout).
 std::string npz_layout(const std::string& path) {
   const Npz npz = read_npz(path);
@@ -254,7 +287,9 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     fs::create_directories(opt.out_dir, ec);
     SF_THROW_IF(!fs::is_directory(opt.out_dir), "{}: cannot create the output folder ({})", opt.out_dir, ec.message());
   }
-  // This run's stages replace the outputs they write; nothing of an earlier run survives beside them.
+  // This run's stages replace the outputs they write; nothing of an earlier run survives beside them. The
+  // summary goes first: it is written last, so a folder with a summary.json holds one complete run.
+  remove_interrupted_leftovers(P);
   remove_output(P.summary);
   if (from <= CaptureStage::kDetect) remove_output(P.keypoints2d), remove_output(P.openpose_dir);
   if (from <= CaptureStage::kTriangulate) remove_output(P.keypoints3d), remove_output(P.trc);
@@ -328,8 +363,14 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
       log_warn("capture: the input carries no frame rate; assuming 30 fps (give --fps)");
       kp2.fps = 30;
     }
+    // The JSON folders first, so that keypoints2d.npz (what --from triangulate reads) marks a complete stage.
+    if (!opt.videos.empty() && opt.openpose_json) {
+      const std::string partial = partial_name(P.openpose_dir);
+      remove_output(partial);
+      write_openpose_json_folders(kp2, partial);
+      commit_folder(partial, P.openpose_dir);
+    }
     write_keypoints2d_npz(P.keypoints2d, kp2);
-    if (!opt.videos.empty() && opt.openpose_json) write_openpose_json_folders(kp2, P.openpose_dir);
     stage_at(0).ran = true;
     stage_at(0).seconds = since(t0);
   } else if (from == CaptureStage::kTriangulate) {
@@ -362,7 +403,6 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
       k3 = std::move(tr.persons[0]);
     }
     k3.fps = kp2.fps;
-    write_keypoints3d_npz(P.keypoints3d, k3);
     stage_at(1).ran = true;
     stage_at(1).seconds = since(t0);
   } else {
@@ -392,6 +432,8 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     if (up != "+y" && up != "+z")
       log_warn(fmt::format("capture: up is {}; the TRC is written with Pose2Sim's Z-up axis mapping", up));
     write_trc(P.trc, k3f, get_layout(k3.layout).names, w);
+    // After the TRC, so that keypoints3d.npz (what --from solve reads) marks a complete stage.
+    write_keypoints3d_npz(P.keypoints3d, k3);
     stage_at(1).seconds += since(t0);
   }
 
@@ -489,7 +531,10 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     log_warn("capture --overlay: no videos to draw on (the input is 2D keypoint files); no overlay written");
   } else if (opt.overlay.every > 0) {
     const auto t0 = Clock::now();
-    const auto files = write_capture_overlays(cameras, opt.videos, motion, the_body(), P.overlay_dir, opt.overlay);
+    const std::string partial = partial_name(P.overlay_dir);
+    remove_output(partial);
+    const auto files = write_capture_overlays(cameras, opt.videos, motion, the_body(), partial, opt.overlay);
+    commit_folder(partial, P.overlay_dir);
     stage_at(4).ran = true;
     stage_at(4).seconds = since(t0);
     log_info(fmt::format("capture: wrote {} overlay files into {}", files.size(), P.overlay_dir));
