@@ -21,6 +21,7 @@
 #include "skelformer/ik/mirroring.h"
 #include "skelformer/ik/skeletal_transformer.h"
 #include "skelformer/ik/weights.h"
+#include "skelformer/train/checkpoint_files.h"
 #include "skelformer/train/pose_statistics.h"
 
 namespace skelformer {
@@ -151,6 +152,36 @@ at::Tensor dataset_mean_pose(const PoseData& data, const at::Tensor& rest) {
   return mean;
 }
 
+// state.json of a checkpoint, read back for --resume; errors name the file and the member.
+struct TrainState {
+  int64_t iteration = 0, best_iteration = -1;
+  ValidationMetrics best;
+};
+
+TrainState read_state(const std::string& path) {
+  SF_THROW_IF(!path_exists(path), "train --resume: {} is missing (a checkpoint is last.pt, last.optim.pt and "
+              "state.json together); restart without --resume", path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(path));
+  } catch (const nlohmann::json::exception& e) {
+    SF_THROW("train --resume: {}: not valid JSON ({})", path, e.what());
+  }
+  TrainState st;
+  auto get = [&](const char* key, auto& out) {
+    auto it = j.find(key);
+    SF_THROW_IF(it == j.end() || !it->is_number(), "train --resume: {}: '{}' is missing or not a number", path, key);
+    out = it->get<std::decay_t<decltype(out)>>();
+  };
+  get("iteration", st.iteration);
+  get("best_iteration", st.best_iteration);
+  get("best_mpvpe_mm", st.best.mpvpe_mm);
+  get("best_mpjpe_mm", st.best.mpjpe_mm);
+  get("best_rotation_error_deg", st.best.rotation_error_deg);
+  SF_THROW_IF(st.iteration < 0, "train --resume: {}: 'iteration' is {} (expected >= 0)", path, st.iteration);
+  return st;
+}
+
 void write_state(const std::string& path, int64_t iteration, const ValidationMetrics& best, int64_t best_it) {
   nlohmann::json j = {{"iteration", iteration},      {"best_iteration", best_it},
                       {"best_mpvpe_mm", best.mpvpe_mm}, {"best_mpjpe_mm", best.mpjpe_mm},
@@ -197,6 +228,9 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   }
   const std::string last = opt.out_dir + "/last.pt", last_optim = opt.out_dir + "/last.optim.pt",
                     state_path = opt.out_dir + "/state.json", best_path = opt.out_dir + "/best.pt";
+  // A run killed while writing a checkpoint left it committed (finished here) or not (discarded: the previous
+  // checkpoint is whole), and perhaps the temporaries of atomic writes (removed).
+  recover_checkpoint(opt.out_dir, {"last.pt", "last.optim.pt", "state.json", "best.pt"});
 
   SkelFormerOptions mo = model_opt_in;
   BodySubset subset(body, opt.layout, opt.loss_vertices);
@@ -224,12 +258,18 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
                 "train --resume: {} was trained with other model options ({} vs {})", last, w.meta.options.to_json(),
                 mo.to_json());
     model = w.model;
-    auto st = nlohmann::json::parse(read_file(state_path));
-    start = st.at("iteration").get<int64_t>();
-    best_it = st.at("best_iteration").get<int64_t>();
-    best.mpvpe_mm = st.at("best_mpvpe_mm").get<double>();
-    best.mpjpe_mm = st.at("best_mpjpe_mm").get<double>();
-    best.rotation_error_deg = st.at("best_rotation_error_deg").get<double>();
+    const TrainState st = read_state(state_path);
+    // The weights record their iteration in `info` (" iterations=N"); a checkpoint whose files come from
+    // different iterations (an interrupted run of a version that replaced them one by one) is refused.
+    const auto at = w.meta.info.rfind(" iterations=");
+    SF_THROW_IF(at != std::string::npos && w.meta.info.substr(at) != fmt::format(" iterations={}", st.iteration),
+                "train --resume: {} holds{} but {} says iteration {}: the checkpoint's files are from different "
+                "iterations; restart without --resume", last, w.meta.info.substr(at), state_path, st.iteration);
+    SF_THROW_IF(!path_exists(last_optim), "train --resume: {} is missing (a checkpoint is last.pt, last.optim.pt and "
+                "state.json together); restart without --resume", last_optim);
+    start = st.iteration;
+    best_it = st.best_iteration;
+    best = st.best;
     log_info(fmt::format("train: resuming {} at iteration {}", last, start));
   } else if (!opt.init_weights.empty()) {
     auto w = load_skelformer_weights(opt.init_weights);
@@ -289,15 +329,19 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   const at::Tensor part_masks =
       opt.augment.part_drop > 0 ? part_drop_masks(body.keypoint_regressors.at(opt.layout).names) : at::Tensor();
 
+  // One checkpoint = last.pt + last.optim.pt + state.json of one iteration, replaced together
+  // (train/checkpoint_files.h).
   auto save = [&](int64_t it) {
     meta.info = opt.info + fmt::format(" iterations={}", it);
-    save_skelformer_weights(last, model, meta);
-    torch::serialize::OutputArchive a;
-    optimizer.save(a);
-    std::ostringstream bytes;
-    a.save_to(bytes);
-    write_file_atomic(last_optim, bytes.str());
-    write_state(state_path, it, best, best_it);
+    commit_checkpoint(opt.out_dir, [&](const std::string& dir) {
+      save_skelformer_weights(dir + "/last.pt", model, meta);
+      torch::serialize::OutputArchive a;
+      optimizer.save(a);
+      std::ostringstream bytes;
+      a.save_to(bytes);
+      write_file_atomic(dir + "/last.optim.pt", bytes.str());
+      write_state(dir + "/state.json", it, best, best_it);
+    });
   };
 
   TrainSummary sum;
