@@ -19,6 +19,14 @@
 namespace skelformer::cli {
 namespace {
 
+// Frees a Keypoints3D's per-frame arrays (clear() alone keeps their capacity).
+void release_arrays(Keypoints3D& k) {
+  std::vector<float>().swap(k.keypoints);
+  std::vector<float>().swap(k.confidence);
+  std::vector<float>().swap(k.reprojection_error);
+  std::vector<int32_t>().swap(k.views_used);
+}
+
 std::string results_json(const SolveResult& r, double fps, bool with_vertices) {
   auto rows = [](const at::Tensor& t) {
     auto c = t.to(torch::kDouble).contiguous();
@@ -111,8 +119,11 @@ int run_solve(const std::vector<std::string>& args) {
   const std::string wpath = resolve_weights_path(weights, SKELFORMER_SOURCE_DIR);
   auto body = load_body_model(body_name);
   IkSolver solver(load_skelformer_weights(wpath), body, wpath, device == "cuda" ? at::kCUDA : at::kCPU);
-  auto kp = torch::from_blob(k.keypoints.data(), {k.frames, k.num_keypoints, 3}, torch::kFloat).clone();
-  auto conf = torch::from_blob(k.confidence.data(), {k.frames, k.num_keypoints}, torch::kFloat).clone();
+  auto kp = torch::from_blob(k.keypoints.data(), {k.frames, k.num_keypoints, 3}, torch::kFloat).clone();  // [F, K, 3]
+  auto conf = torch::from_blob(k.confidence.data(), {k.frames, k.num_keypoints}, torch::kFloat).clone();   // [F, K]
+  // The file's arrays are no longer needed once they are tensors: a long capture would otherwise hold them twice
+  // for the whole solve (docs/memory.md).
+  release_arrays(k);
   SolveOptions so;
   so.solver = solver_name;
   so.optim.iterations = optim_iterations;
@@ -134,6 +145,9 @@ int run_solve(const std::vector<std::string>& args) {
                        so.solver, so.mirror_test ? "on" : "off"));
   const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   auto r = solver.solve(kp, conf, k.layout, so);
+  // Only what is written stays for the writing, which copies every array again (docs/memory.md).
+  kp = conf = at::Tensor();
+  r.rotations = r.visible_count = at::Tensor();
   {
     std::string t = fmt::format("loading {:.2f} s", load_s);
     double solve_s = 0;

@@ -221,29 +221,26 @@ PoseRefine refine_pose(const BodySubset& subset, const at::Tensor& rotations, co
       out.prior = sigma * sigma / (opt.rotation_sigma * opt.rotation_sigma);
     }
   }
-  // One contiguous part of the frames per thread (core/batch_parallel.h), each in batches of opt.batch.
-  const int64_t threads = std::max(1, at::get_num_threads());
-  std::vector<std::vector<at::Tensor>> part_R(threads), part_t(threads), part_kp(threads);
-  auto run = [&](int64_t part, int64_t begin, int64_t end) {
+  // One contiguous part of the frames per thread (core/batch_parallel.h), each in batches of opt.batch; every
+  // batch's answer is written into its frames of the result (the parts are disjoint), so memory is the result's
+  // plus one batch's work per thread.
+  out.rotations = torch::empty({F, J, 3, 3});  // [F, J, 3, 3]
+  out.trans = torch::empty({F, 3});            // [F, 3]
+  out.keypoints = torch::empty({F, K, 3});     // [F, K, 3]
+  auto run = [&](int64_t /*part*/, int64_t begin, int64_t end) {
     torch::NoGradGuard thread_ng;  // grad mode is per thread
     for (int64_t s = begin; s < end; s += opt.batch) {
-      auto idx = torch::arange(s, std::min(end, s + opt.batch), torch::kLong);
+      const int64_t e = std::min(end, s + opt.batch);
+      auto idx = torch::arange(s, e, torch::kLong);
       auto r = refine_steps(subset, su, chunk(rotations, idx), chunk(keypoints, idx), chunk(weight, idx), betas,
                             out.prior, opt);
-      part_R[part].push_back(r.R.cpu());
-      part_t[part].push_back(r.t.cpu());
-      part_kp[part].push_back(r.keypoints.cpu());
+      out.rotations.slice(0, s, e).copy_(r.R);
+      out.trans.slice(0, s, e).copy_(r.t);
+      out.keypoints.slice(0, s, e).copy_(r.keypoints);
     }
   };
   const bool split = device.is_cpu() && for_each_batch_part(F, 64, run) > 0;
   if (!split) run(0, 0, F);
-  std::vector<at::Tensor> out_R, out_t, out_kp;
-  for (int64_t p = 0; p < threads; ++p)
-    for (size_t i = 0; i < part_R[p].size(); ++i)
-      out_R.push_back(part_R[p][i]), out_t.push_back(part_t[p][i]), out_kp.push_back(part_kp[p][i]);
-  out.rotations = torch::cat(out_R);
-  out.trans = torch::cat(out_t);
-  out.keypoints = torch::cat(out_kp);
   return out;
 }
 

@@ -99,7 +99,8 @@ RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at
   const int64_t F = rotations.size(0);
   const auto b = betas.to(device, torch::kFloat);
   const auto skin = subset.keypoint_skinning(b);
-  std::vector<at::Tensor> roots, trans;
+  // Each batch's answer goes straight into the result (no parts kept for a concatenation).
+  RootFit fit{torch::empty({F, 3, 3}), torch::empty({F, 3})};  // root [F, 3, 3], trans [F, 3]
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch), n = e - s;
     auto R = rotations.slice(0, s, e).to(torch::kCPU, torch::kFloat);
@@ -124,11 +125,10 @@ RootFit fit_root(const BodySubset& subset, const at::Tensor& rotations, const at
       pred = torch::matmul(pred - j0, Q.transpose(1, 2)) + j0;
       root = torch::matmul(Q, root);
     }
-    roots.push_back(root);
-    trans.push_back(robust_translation(pred, y, w0, opt.reweightings, opt.inlier_m));
+    fit.root.slice(0, s, e).copy_(root);
+    fit.trans.slice(0, s, e).copy_(robust_translation(pred, y, w0, opt.reweightings, opt.inlier_m));
   }
-  if (F == 0) return {torch::zeros({0, 3, 3}), torch::zeros({0, 3})};
-  return {torch::cat(roots), torch::cat(trans)};
+  return fit;
 }
 
 }  // namespace skelformer

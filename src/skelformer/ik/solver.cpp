@@ -158,17 +158,18 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
 
   torch::NoGradGuard ng;
   ForwardOptions fo;
-  std::vector<at::Tensor> joints, verts;
+  fo.vertices = opt.vertices;
+  // Batches of opt.batch frames written into the result (no list of parts to concatenate: memory stays the
+  // result's plus one batch, docs/memory.md).
+  r.joints = torch::empty({F, body_.num_joints(), 3});                                     // [F, J, 3]
+  if (opt.vertices) r.vertices = torch::empty({F, body_.num_vertices(), 3});               // [F, V, 3]
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch);
-    fo.vertices = opt.vertices;
     auto b = r.betas.to(device_).unsqueeze(0);  // [1, S]: one shaped rest body for the batch, not one per frame
     auto out = forward(body_, r.rotations.slice(0, s, e).to(device_), b, r.trans.slice(0, s, e).to(device_), fo);
-    joints.push_back(out.joints.cpu());
-    if (opt.vertices) verts.push_back(out.vertices.cpu());
+    r.joints.slice(0, s, e).copy_(out.joints);
+    if (opt.vertices) r.vertices.slice(0, s, e).copy_(out.vertices);
   }
-  r.joints = torch::cat(joints);
-  if (opt.vertices) r.vertices = torch::cat(verts);
   lap("output");
   return r;
 }
@@ -177,16 +178,16 @@ void IkSolver::solve_with_network(const at::Tensor& kp, const at::Tensor& vis, c
                                   const SolveOptions& opt, SolveResult& r, at::Tensor& answer_kp,
                                   const StageClock& lap) const {
   const int64_t F = kp.size(0);
-  std::vector<at::Tensor> rots, betas;
+  // The network on batches of opt.batch frames, each batch's answer written into the result.
+  r.rotations = torch::empty({F, body_.num_joints(), 3, 3});              // [F, J, 3, 3]
+  r.betas_per_frame = torch::empty({F, weights_.meta.options.num_betas});  // [F, S]
   for (int64_t s = 0; s < F; s += opt.batch) {
     const int64_t e = std::min(F, s + opt.batch);
     auto [R, b] = predict(kp.slice(0, s, e).to(device_), vis.slice(0, s, e).to(device_), opt.mirror_test);
-    rots.push_back(R.cpu());
-    betas.push_back(b.cpu());
+    r.rotations.slice(0, s, e).copy_(R);
+    r.betas_per_frame.slice(0, s, e).copy_(b);
   }
-  r.rotations = torch::cat(rots);
   use_known_fingers(opt, r.rotations);
-  r.betas_per_frame = torch::cat(betas);
   auto fw = r.visible_count.to(torch::kFloat).unsqueeze(1);
   r.betas = (r.betas_per_frame * fw).sum(0) / fw.sum().clamp_min(1.0);
   // Each frame's root motion, the sequence's shape on those roots, then the root motion again for that shape
@@ -219,14 +220,13 @@ void IkSolver::solve_with_network(const at::Tensor& kp, const at::Tensor& vis, c
     r.noise_m = refined.noise_m;
     answer_kp = refined.keypoints;
   } else {
-    std::vector<at::Tensor> parts;
+    answer_kp = torch::empty({F, kp.size(1), 3});  // [F, K, 3]
     for (int64_t s = 0; s < F; s += opt.batch) {
       const int64_t e = std::min(F, s + opt.batch);
       auto b = r.betas.to(device_).unsqueeze(0).expand({e - s, r.betas.size(0)});
-      parts.push_back(subset_.forward(r.rotations.slice(0, s, e).to(device_), b).keypoints.cpu() +
-                      r.trans.slice(0, s, e).unsqueeze(1));
+      answer_kp.slice(0, s, e).copy_(subset_.forward(r.rotations.slice(0, s, e).to(device_), b).keypoints.cpu() +
+                                     r.trans.slice(0, s, e).unsqueeze(1));
     }
-    answer_kp = F > 0 ? torch::cat(parts) : torch::zeros({0, kp.size(1), 3});
   }
   lap("pose refinement");
   if (opt.solver == "transformer+refine") {
