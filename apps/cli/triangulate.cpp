@@ -82,7 +82,7 @@ int run_triangulate(const std::vector<std::string>& args) {
   CalibrationReadOptions copt;
   copt.units = units;
   const std::vector<Camera> cameras = read_calibration(calib, copt);
-  const MultiViewKeypoints2D kp = read_keypoints2d(sources, ropt);
+  MultiViewKeypoints2D kp = read_keypoints2d(sources, ropt);  // [C, F, P, K, 3]
   log_info(fmt::format("{} cameras, {} views, {} frames, up to {} persons per view, layout {} ({} keypoints)",
                        cameras.size(), kp.cameras(), kp.frames, kp.persons, kp.layout, kp.num_keypoints));
   const std::string source_2d = join(sources);  // for the messages that concern both inputs
@@ -100,6 +100,9 @@ int run_triangulate(const std::vector<std::string>& args) {
               "{} with the 2D keypoints of {}: no keypoint could be triangulated in any of the {} frames (do the "
               "calibration's cameras [{}] match the 2D views [{}]?)",
               calib, source_2d, kp.frames, join(camera_names), join(kp.camera_names));
+  // The 2D keypoints are not needed for the writing, which copies the 3D arrays again (docs/memory.md).
+  std::vector<float>().swap(kp.data);
+  std::vector<int32_t>().swap(kp.person_ids);
   const auto& names = get_layout(kp.layout).names;
   for (size_t n = 0; n < res.persons.size(); ++n) {
     std::string path = out;

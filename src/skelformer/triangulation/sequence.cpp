@@ -169,29 +169,45 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
   const int64_t F = input.frames, K = input.num_keypoints;
 
   const auto t0 = std::chrono::steady_clock::now();
-  const MultiViewKeypoints2D* kp = &input;
+  // With undistortion, a frame's observations are undistorted into a one-frame buffer [C, 1, P, K, 3] whenever a
+  // pass reads that frame (person selection, then the triangulation of each output person), instead of into a
+  // copy of the whole capture: memory stays one frame whatever the length (docs/memory.md). The arithmetic per
+  // observation is the same, so the result is too.
   MultiViewKeypoints2D undistorted;
   if (options.undistort) {
-    undistorted = input;
+    undistorted.resize(input.cameras(), 1, input.persons, K);
+    undistorted.camera_names = input.camera_names;
+    undistorted.layout = input.layout;
+    undistorted.fps = input.fps;
+  }
+  int64_t undistorted_frame = -1;
+  // The observations of frame f: (keypoints, frame index in them).
+  auto frame_view = [&](int64_t f) -> std::pair<const MultiViewKeypoints2D*, int64_t> {
+    if (!options.undistort) return {&input, f};
+    if (undistorted_frame == f) return {&undistorted, 0};
+    for (int64_t v = 0; v < input.cameras(); ++v) {
+      std::copy(input.at(v, f, 0, 0), input.at(v, f, 0, 0) + input.persons * K * 3, undistorted.at(v, 0, 0, 0));
+      for (int64_t p = 0; p < input.persons; ++p) undistorted.person_id(v, 0, p) = input.person_id(v, f, p);
+    }
     for (int c = 0; c < C; ++c) {
       if (!cameras[c].has_distortion()) continue;
-      for (int64_t f = 0; f < F; ++f)
-        for (int64_t p = 0; p < input.persons; ++p)
-          for (int64_t k = 0; k < K; ++k) {
-            float* o = undistorted.at(view_of[c], f, p, k);
-            if (!(o[2] > 0.f)) continue;
-            const Eigen::Vector2d u = cameras[c].undistort_pixel(Eigen::Vector2d(o[0], o[1]));
-            if (!u.allFinite()) {
-              o[0] = o[1] = std::numeric_limits<float>::quiet_NaN();
-              o[2] = 0.f;
-              continue;
-            }
-            o[0] = static_cast<float>(u.x());
-            o[1] = static_cast<float>(u.y());
+      for (int64_t p = 0; p < input.persons; ++p)
+        for (int64_t k = 0; k < K; ++k) {
+          float* o = undistorted.at(view_of[c], 0, p, k);
+          if (!(o[2] > 0.f)) continue;
+          const Eigen::Vector2d u = cameras[c].undistort_pixel(Eigen::Vector2d(o[0], o[1]));
+          if (!u.allFinite()) {
+            o[0] = o[1] = std::numeric_limits<float>::quiet_NaN();
+            o[2] = 0.f;
+            continue;
           }
+          o[0] = static_cast<float>(u.x());
+          o[1] = static_cast<float>(u.y());
+        }
     }
-    kp = &undistorted;
-  }
+    undistorted_frame = f;
+    return {&undistorted, 0};
+  };
 
   const PointTriangulator tri(cameras, options);
   TriangulationResult res;
@@ -204,7 +220,8 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
   std::unique_ptr<Progress> bar;
   if (progress) bar = std::make_unique<Progress>("triangulate", F, "frames");
   for (int64_t f = 0; f < F; ++f) {
-    std::vector<FramePerson> persons = select_persons(*kp, f, tri, view_of, find_all);
+    const auto [kp, kf] = frame_view(f);
+    std::vector<FramePerson> persons = select_persons(*kp, kf, tri, view_of, find_all);
     // One detection per view: there is only one person to follow, whatever its distance to the last frame.
     std::vector<int> match = find_all.max_persons == 1 && !tracks.empty()
                                  ? std::vector<int>(persons.size(), 0)
@@ -247,7 +264,8 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
     if (n < static_cast<int>(tracks.size()))
       for (int64_t f = 0; f < F; ++f)
         for (int c = 0; c < C; ++c) slots[c * F + f] = track_slots[n][f * C + c];
-    for (int64_t f = 0; f < F; ++f)
+    for (int64_t f = 0; f < F; ++f) {
+      const auto [kp, kf] = frame_view(f);
       for (int64_t k = 0; k < K; ++k) {
         for (int c = 0; c < C; ++c) {
           const int s = slots[c * F + f];
@@ -256,7 +274,7 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
             o[0] = o[1] = std::numeric_limits<float>::quiet_NaN();
             o[2] = 0.f;
           } else {
-            const float* src = kp->at(view_of[c], f, s, k);
+            const float* src = kp->at(view_of[c], kf, s, k);
             o[0] = src[0];
             o[1] = src[1];
             o[2] = src[2];
@@ -284,6 +302,7 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
         out.reprojection_error[i] = static_cast<float>(e.error_px);
         out.views_used[i] = static_cast<int32_t>(e.views);
       }
+    }
     res.persons.push_back(std::move(out));
     res.selection.push_back(std::move(slots));
   }
