@@ -170,18 +170,20 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
   }
   progress.finish();
   if (done < frames) {
-    // Keep only the frames every camera delivered.
-    MultiViewKeypoints2D cut;
-    cut.resize(out.cameras(), done, 1, 65);
-    cut.layout = out.layout;
-    cut.fps = out.fps;
-    cut.camera_names = out.camera_names;
-    for (int64_t c = 0; c < out.cameras(); ++c)
-      for (int64_t f = 0; f < done; ++f) {
-        std::copy(out.at(c, f, 0, 0), out.at(c, f, 0, 0) + 65 * 3, cut.at(c, f, 0, 0));
-        cut.person_id(c, f, 0) = out.person_id(c, f, 0);
-      }
-    out = std::move(cut);
+    // Keep only the frames every camera delivered, moved down in place ([C, F, P, K, 3] is camera-major, so each
+    // camera's first `done` frames move to a lower offset), instead of into a second array of the whole capture;
+    // the arrays keep their capacity (shrinking would copy them).
+    const int64_t C = out.cameras(), per_frame = out.persons * out.num_keypoints * 3;
+    for (int64_t c = 1; c < C; ++c) {
+      std::copy(out.data.begin() + c * frames * per_frame, out.data.begin() + (c * frames + done) * per_frame,
+                out.data.begin() + c * done * per_frame);
+      std::copy(out.person_ids.begin() + c * frames * out.persons,
+                out.person_ids.begin() + (c * frames + done) * out.persons,
+                out.person_ids.begin() + c * done * out.persons);
+    }
+    out.data.resize(static_cast<size_t>(C * done * per_frame));
+    out.person_ids.resize(static_cast<size_t>(C * done * out.persons));
+    out.frames = done;
   }
   return out;
 }
