@@ -25,10 +25,12 @@ if(SKELFORMER_BUILD_TESTS)
   add_test(NAME cli_exit_codes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_cli_exit_codes.sh $<TARGET_FILE:skelformer>)
   set_tests_properties(cli_exit_codes PROPERTIES TIMEOUT 120)
 endif()
-# Byte-identical outputs for the same input and options (scripts/check_determinism.sh).
+# Byte-identical outputs for the same input and options: triangulate, solve, detect, capture
+# (scripts/check_determinism.sh).
 if(SKELFORMER_BUILD_TESTS)
   add_test(NAME cli_determinism
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_determinism.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA})
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_determinism.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
+            ${PROJECT_SOURCE_DIR}/models)
   set_tests_properties(cli_determinism PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
