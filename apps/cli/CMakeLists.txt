@@ -34,6 +34,15 @@ if(SKELFORMER_BUILD_TESTS)
   set_tests_properties(cli_determinism PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
+# capture and train killed at random moments (SIGKILL, SIGTERM, SIGINT): nothing corrupt left, and the rerun or
+# --resume gives the uninterrupted run's files (scripts/check_interruption.sh, docs/reliability.md).
+if(SKELFORMER_BUILD_TESTS)
+  add_test(NAME cli_interruption
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_interruption.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
+            ${PROJECT_SOURCE_DIR}/models)
+  set_tests_properties(cli_interruption PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()
+
 # The synthetic studio from the CLI: synth, render --calib, detect --compare, regressor fit (scripts/check_synth.sh).
 if(SKELFORMER_BUILD_TESTS)
   add_test(NAME synth_cli
