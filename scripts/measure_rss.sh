@@ -71,7 +71,10 @@ tile_video() {  # tile_video CAM L -> prints the path of the tiled video
     g++ -O2 -std=c++17 "$ROOT/scripts/tile_video.cpp" -o "$tool" $(pkg-config --cflags --libs opencv4)
   fi
   mkdir -p "$(dirname "$out")"
-  [[ -s $out ]] || "$tool" "$DEMO/cam$1.mp4" "$2" "$out" >&2
+  if [[ ! -s $out ]]; then  # through a temporary name: an interrupted run leaves no short video to reuse
+    "$tool" "$DEMO/cam$1.mp4" "$2" "$out.part.avi" >&2
+    mv "$out.part.avi" "$out"
+  fi
   echo "$out"
 }
 
