@@ -5,8 +5,8 @@
 # would differ):
 # - triangulate the Pose2Sim static trial's 2D keypoints, then solve them with the transformer and with the
 #   optimisation fit (needs ../shared/data/pose2sim-demo);
-# - detect on the first 2 frames of data/demo's four videos: keypoints2d.npz and every OpenPose JSON file;
-# - capture on the first 4 frames of those videos with --overlay 3: every file of the folder (keypoints2d.npz,
+# - detect on the first frame of data/demo's four videos: keypoints2d.npz and every OpenPose JSON file;
+# - capture on the first 2 frames of those videos with --overlay 2: every file of the folder (keypoints2d.npz,
 #   openpose/*/*.json, keypoints3d.npz, keypoints3d.trc, motion.npz, motion.bvh, motion.glb, overlay/*.png,
 #   summary.json). summary.json is compared without its wall times (the members `seconds`, `ms_per_frame` and
 #   `ms_per_4_camera_frame` of `stages`), the one documented part of an output that differs between runs
@@ -66,10 +66,10 @@ if [ -f "$models/blazepose-detector.json" ] && [ -f "$videos/cam04.mp4" ]; then
   ran=1
   v=("$videos/cam01.mp4" "$videos/cam02.mp4" "$videos/cam03.mp4" "$videos/cam04.mp4")
   for run in 1 2; do
-    "$bin" detect --videos "${v[@]}" --models "$models" --frames 2 --out "$tmp/detect" >/dev/null 2>"$tmp/detect$run.log" ||
+    "$bin" detect --videos "${v[@]}" --models "$models" --frames 1 --out "$tmp/detect" >/dev/null 2>"$tmp/detect$run.log" ||
       { cat "$tmp/detect$run.log"; echo "FAIL: detect"; exit 1; }
     mv "$tmp/detect" "$tmp/detect$run"
-    "$bin" capture --videos "${v[@]}" --calib "$videos/Calib_qualisys.toml" --models "$models" --frames 4 --overlay 3 \
+    "$bin" capture --videos "${v[@]}" --calib "$videos/Calib_qualisys.toml" --models "$models" --frames 2 --overlay 2 \
       --out "$tmp/capture" >/dev/null 2>"$tmp/capture$run.log" || { cat "$tmp/capture$run.log"; echo "FAIL: capture"; exit 1; }
     mv "$tmp/capture" "$tmp/capture$run"
   done

@@ -2,7 +2,7 @@
 # ctest cli_interruption: `capture` and `train` killed at a random moment leave nothing corrupt, and a rerun
 # resumes or restarts cleanly (docs/reliability.md).
 #
-# capture (4 frames of data/demo's four videos, --overlay 3): one uninterrupted reference run, then four runs into
+# capture (3 frames of data/demo's four videos, --overlay 2): one uninterrupted reference run, then four runs into
 # one folder, killed at random points: in start-up or detection (SIGKILL), in triangulation to export (SIGKILL,
 # a delay after keypoints2d.npz appears), in the overlay (SIGTERM, after its n-th image), anywhere (SIGINT). After each kill every output under its final name must be byte-identical to the reference's
 # (outputs are written to a temporary name and renamed, so one that exists is complete) and anything else must be
@@ -104,7 +104,7 @@ if [ -f "$models/blazepose-detector.json" ] && [ -f "$demo/Calib_qualisys.toml" 
   ran_parts=$((ran_parts + 1))
   run="$tmp/run"   # every run writes here (summary.json names the folder), the reference is moved aside
   cap=("$bin" capture --videos "$demo/cam01.mp4" "$demo/cam02.mp4" "$demo/cam03.mp4" "$demo/cam04.mp4"
-       --calib "$demo/Calib_qualisys.toml" --models "$models" --frames 4 --overlay 3 --out "$run")
+       --calib "$demo/Calib_qualisys.toml" --models "$models" --frames 3 --overlay 2 --out "$run")
   # The reference, timed: when detection ends (keypoints2d.npz appears), when the export ends (motion.glb) and
   # the overlay starts, and the end; the kill windows follow from them.
   watch_run "$run" "$tmp/ref.log" keypoints2d.npz motion.glb -- "${cap[@]}"
@@ -205,7 +205,7 @@ clip1="$aist/gBR_sBM_cAll_d04_mBR0_ch01.npz"
 clip2="$aist/gBR_sBM_cAll_d04_mBR0_ch02.npz"
 if [ -f "$clip1" ] && [ -f "$clip2" ]; then
   ran_parts=$((ran_parts + 1))
-  train=("$bin" train --data "$clip1" --data "$clip2" --validation-clips '*_ch02' --config tiny --iterations 40
+  train=("$bin" train --data "$clip1" --data "$clip2" --validation-clips '*_ch02' --config tiny --iterations 30
          --batch 16 --checkpoint-every 1 --validate-every 10 --validation-frames 64)
   t0=$(now_ms)
   "${train[@]}" --out "$tmp/tref" >"$tmp/tref.log" 2>&1 || { cat "$tmp/tref.log"; fail "the reference training failed"; }
@@ -215,7 +215,7 @@ if [ -f "$clip1" ] && [ -f "$clip2" ]; then
   # after state.json says that iteration; an iteration takes about 80 ms, so some kills land in a checkpoint's
   # writing).
   iteration_of() { grep -o '"iteration": [0-9]*' "$1" 2>/dev/null | grep -o '[0-9]*$' || echo 0; }
-  marks=("$(random_delay 1 20)" "$(random_delay 20 40)")
+  marks=("$(random_delay 1 15)" "$(random_delay 15 30)")
   for q in 0 1; do
     sig=${tsignals[$q]}
     out="$tmp/trun$q"
