@@ -32,7 +32,8 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 demo="$root/data/demo"
 aist="$shared/aist-smpl"
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/skelformer_interruption.XXXXXX")"
-trap 'rm -rf "$tmp"' EXIT
+bg_pid=""   # the run in the background, ended with the script (a timeout must not leave it running)
+trap '[ -z "$bg_pid" ] || kill -KILL "$bg_pid" 2>/dev/null; rm -rf "$tmp"' EXIT
 export SKELFORMER_THREADS=1
 seed="${SKELFORMER_INTERRUPT_SEED:-$(( $(date +%s) % 100000 ))}"
 RANDOM=$seed
@@ -50,6 +51,7 @@ run_killed() {
   shift 4
   "$@" >"$log" 2>&1 &
   local pid=$!
+  bg_pid=$pid
   if [ -n "$cond" ]; then
     while ! eval "$cond" && kill -0 "$pid" 2>/dev/null; do sleep 0.02; done
   fi
@@ -76,6 +78,7 @@ watch_run() {
   t0=$(now_ms)
   "$@" >"$log" 2>&1 &
   local pid=$! p
+  bg_pid=$pid
   while kill -0 "$pid" 2>/dev/null; do
     for p in "${paths[@]}"; do
       [ -z "${seen[$p]:-}" ] && [ -e "$dir/$p" ] && seen[$p]=$(( $(now_ms) - t0 ))
