@@ -33,7 +33,7 @@ demo="$root/data/demo"
 aist="$shared/aist-smpl"
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/skelformer_interruption.XXXXXX")"
 bg_pid=""   # the run in the background, ended with the script (a timeout must not leave it running)
-trap '[ -z "$bg_pid" ] || kill -KILL "$bg_pid" 2>/dev/null; rm -rf "$tmp"' EXIT
+trap '[ -z "$bg_pid" ] || kill -KILL "$bg_pid" 2>/dev/null || true; rm -rf "$tmp"' EXIT
 export SKELFORMER_THREADS=1
 seed="${SKELFORMER_INTERRUPT_SEED:-$(( $(date +%s) % 100000 ))}"
 RANDOM=$seed
