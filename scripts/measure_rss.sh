@@ -4,8 +4,8 @@
 #
 # Usage: scripts/measure_rss.sh [--lengths "1 10 100"] [--stages "detect triangulate solve"]
 #                               [--work DIR] [--bin PATH] [--detect-cameras "01 02 03 04"]
-#   --lengths         how many times the trial's 100 frames are repeated (default "1 10"; 100 takes about 40 min
-#                     of detect on one core, and about 6 GB of tiled video under --work)
+#   --lengths         how many times the trial's 100 frames are repeated (default "1 10"; 100 takes about 45 min
+#                     of detect on an idle core, and 7 GB of tiled video under --work)
 #   --stages          which commands to measure (default all three)
 #   --work            scratch folder for tiled inputs and outputs (default /tmp/skelformer-rss); tiled videos and
 #                     npz files already there are reused
