@@ -81,7 +81,8 @@ double element_as_double(const NpyArray& a, int64_t i) {
     case DType::kFloat16: return half_to_float(load<uint16_t>(p));
     case DType::kFloat32: return load<float>(p);
     case DType::kFloat64: return load<double>(p);
-    default: SF_THROW("array of dtype {} is not numeric", dtype_name(a.dtype, a.itemsize));
+    default: SF_THROW("{} of dtype {} holds strings, expected numbers", a.source.empty() ? "array" : a.source,
+                      dtype_name(a.dtype, a.itemsize));
   }
 }
 
@@ -90,7 +91,13 @@ int64_t element_as_int(const NpyArray& a, int64_t i) {
   switch (a.dtype) {
     case DType::kInt64: return load<int64_t>(p);
     case DType::kUInt64: return int64_t(load<uint64_t>(p));
-    default: return static_cast<int64_t>(element_as_double(a, i));
+    default: {
+      const double v = element_as_double(a, i);
+      // 2^63 is exact in double; the cast of a value outside [-2^63, 2^63) (or NaN) is undefined.
+      SF_THROW_IF(!(v >= -9223372036854775808.0 && v < 9223372036854775808.0), "{}: element {} is {}, expected an integer",
+                  a.source.empty() ? "array" : a.source, i, v);
+      return static_cast<int64_t>(v);
+    }
   }
 }
 
@@ -143,13 +150,29 @@ std::vector<uint8_t> fortran_to_c(const std::vector<uint8_t>& src, const std::ve
 }
 
 // --- zip ---
-uint16_t rd16(const std::string& s, size_t o) { return uint16_t(uint8_t(s[o]) | (uint8_t(s[o + 1]) << 8)); }
+// Readers of little-endian fields; a field that would end past the buffer is an Error (read_npz and parse_npy
+// add the file name), so a corrupt offset can never read outside it.
+void need_bytes(const std::string& s, size_t o, size_t n) {
+  SF_THROW_IF(o > s.size() || s.size() - o < n, "truncated or corrupt data: a {}-byte field at offset {} lies past "
+              "the end ({} bytes)", n, o, s.size());
+}
+// True when [o, o + n) lies inside s (no overflow for any o, n).
+bool inside(const std::string& s, uint64_t o, uint64_t n) { return o <= s.size() && n <= s.size() - o; }
+uint16_t rd16(const std::string& s, size_t o) {
+  need_bytes(s, o, 2);
+  return uint16_t(uint8_t(s[o]) | (uint8_t(s[o + 1]) << 8));
+}
 uint32_t rd32(const std::string& s, size_t o) { return uint32_t(rd16(s, o)) | (uint32_t(rd16(s, o + 2)) << 16); }
 uint64_t rd64(const std::string& s, size_t o) { return uint64_t(rd32(s, o)) | (uint64_t(rd32(s, o + 4)) << 32); }
 void wr16(std::string& s, uint16_t v) { s.push_back(char(v & 0xff)); s.push_back(char(v >> 8)); }
 void wr32(std::string& s, uint32_t v) { wr16(s, uint16_t(v & 0xffff)); wr16(s, uint16_t(v >> 16)); }
 
 std::string inflate_raw(const std::string& in, size_t offset, size_t csize, size_t usize, const std::string& what) {
+  // Deflate expands at most ~1032:1, so a larger claim is a corrupt (or hostile) header, refused before the
+  // output buffer is allocated; zlib's counters are 32-bit.
+  SF_THROW_IF(usize > 1032 * uint64_t(csize) + 1024 || usize >= 0xffffffffu || csize >= 0xffffffffu,
+              "{}: corrupt zip member: {} compressed bytes cannot inflate to the {} bytes its header claims", what,
+              csize, usize);
   std::string out(usize, '\0');
   z_stream zs{};
   SF_THROW_IF(inflateInit2(&zs, -MAX_WBITS) != Z_OK, "{}: zlib init failed", what);
@@ -237,7 +260,8 @@ std::vector<int64_t> NpyArray::to_ints() const {
 }
 
 std::vector<std::string> NpyArray::to_strings() const {
-  SF_THROW_IF(!is_string(), "array of dtype {} holds numbers, expected strings", dtype_name(dtype, itemsize));
+  SF_THROW_IF(!is_string(), "{} of dtype {} holds numbers, expected strings", source.empty() ? "array" : source,
+              dtype_name(dtype, itemsize));
   std::vector<std::string> out;
   out.reserve(numel());
   for (int64_t i = 0; i < numel(); ++i) {
@@ -355,7 +379,7 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
     if (i >= shape_s.size()) break;
     size_t e = i;
     while (e < shape_s.size() && std::isdigit(uint8_t(shape_s[e]))) ++e;
-    SF_THROW_IF(e == i, "{}: bad shape '({})' in .npy header", what, shape_s);
+    SF_THROW_IF(e == i || e - i > 15, "{}: bad shape '({})' in .npy header", what, shape_s);
     a.shape.push_back(std::stoll(shape_s.substr(i, e - i)));
     i = e;
   }
@@ -371,6 +395,7 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
   } catch (...) {
     SF_THROW("{}: unsupported dtype '{}'", what, descr);
   }
+  SF_THROW_IF(n == 0 || n > (1u << 20), "{}: unsupported dtype '{}' (item size {})", what, descr, n);
   if (kind == 'U') {
     a.dtype = DType::kUnicode;
     a.itemsize = 4 * n;
@@ -388,10 +413,15 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
     SF_THROW_IF(!found, "{}: unsupported dtype '{}'", what, descr);
   }
   size_t data_start = hstart + hlen;
-  size_t need = size_t(a.numel()) * a.itemsize;
+  // The element count and byte size, refused on overflow: a header may claim any shape.
+  uint64_t need = a.itemsize;
+  for (int64_t d : a.shape)
+    SF_THROW_IF(__builtin_mul_overflow(need, uint64_t(d), &need) || need > (uint64_t(1) << 62),
+                "{}: shape {} of dtype {} is too large", what, a.shape_str(), descr);
   SF_THROW_IF(b.size() - data_start < need, "{}: truncated data: shape {} dtype {} needs {} bytes, file has {}", what,
               a.shape_str(), descr, need, b.size() - data_start);
   a.bytes.assign(b.begin() + data_start, b.begin() + data_start + need);
+  a.source = what;
   if (big) swap_bytes(a.bytes, a.dtype == DType::kUnicode ? 4 : a.dtype == DType::kBytes ? 1 : a.itemsize);
   if (fortran.find("True") != std::string::npos && a.shape.size() > 1)
     a.bytes = fortran_to_c(a.bytes, a.shape, a.itemsize);
@@ -419,8 +449,11 @@ std::string serialize_npy(const NpyArray& a) {
 NpyArray read_npy(const std::string& path) { return parse_npy(read_file(path), path); }
 void write_npy(const std::string& path, const NpyArray& a) { write_file_atomic(path, serialize_npy(a)); }
 
-Npz read_npz(const std::string& path) {
-  std::string z = read_file(path);
+namespace {
+// Calls fn(member name, member bytes) for each member of the zip bytes `z`, in directory order, after checking
+// its CRC-32. Errors name `path` (and the member).
+template <class Fn>
+void for_each_zip_member(const std::string& z, const std::string& path, Fn&& fn) {
   SF_THROW_IF(z.size() < 22, "{}: not an npz file (too short, {} bytes)", path, z.size());
   // End of central directory: last 22..(22+65535) bytes.
   size_t eocd = std::string::npos;
@@ -432,14 +465,13 @@ Npz read_npz(const std::string& path) {
   uint64_t cd_off = rd32(z, eocd + 16);
   if ((entries == 0xffff || cd_off == 0xffffffffu) && eocd >= 20 && rd32(z, eocd - 20) == 0x07064b50) {
     uint64_t e64 = rd64(z, eocd - 20 + 8);
-    SF_THROW_IF(e64 + 56 > z.size() || rd32(z, e64) != 0x06064b50, "{}: corrupt zip64 directory", path);
+    SF_THROW_IF(!inside(z, e64, 56) || rd32(z, e64) != 0x06064b50, "{}: corrupt zip64 directory", path);
     entries = rd64(z, e64 + 32);
     cd_off = rd64(z, e64 + 48);
   }
-  Npz out;
   size_t p = cd_off;
   for (uint64_t e = 0; e < entries; ++e) {
-    SF_THROW_IF(p + 46 > z.size() || rd32(z, p) != 0x02014b50, "{}: corrupt zip central directory (entry {})", path, e);
+    SF_THROW_IF(!inside(z, p, 46) || rd32(z, p) != 0x02014b50, "{}: corrupt zip central directory (entry {})", path, e);
     uint16_t method = rd16(z, p + 10);
     uint32_t crc = rd32(z, p + 16);
     uint64_t csize = rd32(z, p + 20), usize = rd32(z, p + 24);
@@ -459,9 +491,9 @@ Npz read_npz(const std::string& path) {
     }
     p += 46 + nlen + xlen + clen;
     std::string what = path + ":" + name;
-    SF_THROW_IF(loff + 30 > z.size() || rd32(z, loff) != 0x04034b50, "{}: corrupt local header", what);
+    SF_THROW_IF(!inside(z, loff, 30) || rd32(z, loff) != 0x04034b50, "{}: corrupt local header", what);
     size_t data = loff + 30 + rd16(z, loff + 26) + rd16(z, loff + 28);
-    SF_THROW_IF(data + csize > z.size(), "{}: truncated member ({} bytes needed, file ends)", what, csize);
+    SF_THROW_IF(!inside(z, data, csize), "{}: truncated member ({} bytes needed, file ends)", what, csize);
     std::string raw;
     if (method == 0) {
       raw = z.substr(data, csize);
@@ -472,17 +504,46 @@ Npz read_npz(const std::string& path) {
     }
     uint32_t got = crc32(0L, reinterpret_cast<const Bytef*>(raw.data()), static_cast<uInt>(raw.size()));
     SF_THROW_IF(got != crc, "{}: CRC mismatch (corrupt file)", what);
+    fn(name, what, raw);
+  }
+}
+
+Npz parse_npz(const std::string& z, const std::string& path) {
+  Npz out;
+  for_each_zip_member(z, path, [&](const std::string& name, const std::string& what, const std::string& raw) {
     std::string key = name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0 ? name.substr(0, name.size() - 4)
                                                                                        : name;
     // Pickled members (e.g. the joint-name dictionaries inside official SMPL-X files) are code, not data:
     // they are skipped, so the plain arrays beside them stay readable. Asking for one later reports it missing.
     if (is_object_array(raw)) {
       log_debug(fmt::format("{}: skipping pickled object array", what));
-      continue;
+      return;
     }
     out[key] = parse_npy(raw, what);
-  }
+  });
   return out;
+}
+}  // namespace
+
+void verify_zip_file(const std::string& path) {
+  const std::string z = read_file(path);
+  try {
+    for_each_zip_member(z, path, [](const std::string&, const std::string&, const std::string&) {});
+  } catch (const Error& e) {
+    if (std::string(e.what()).find(path) != std::string::npos) throw;
+    SF_THROW("{}: {}", path, e.what());
+  }
+}
+
+Npz read_npz(const std::string& path) {
+  const std::string z = read_file(path);
+  try {
+    return parse_npz(z, path);
+  } catch (const Error& e) {
+    // The field readers' bounds errors do not know the file.
+    if (std::string(e.what()).find(path) != std::string::npos) throw;
+    SF_THROW("{}: {}", path, e.what());
+  }
 }
 
 void write_npz(const std::string& path, const Npz& arrays, bool compress) {

@@ -27,6 +27,7 @@ struct NpyArray {
   size_t itemsize = 8;
   std::vector<int64_t> shape;  // empty = scalar (one element)
   std::vector<uint8_t> bytes;
+  std::string source;  // where it was read ("model.npz:kintree_table"; set by parse_npy), named in errors
 
   int64_t numel() const;
   bool is_numeric() const { return dtype != DType::kUnicode && dtype != DType::kBytes; }
@@ -34,7 +35,8 @@ struct NpyArray {
   /// "[3, 4]".
   std::string shape_str() const;
 
-  /// Numeric elements converted to double / int64 (throws Error for strings).
+  /// Numeric elements converted to double / int64 (throws Error for strings, and in to_ints for a float element
+  /// that is not finite or lies outside int64's range).
   std::vector<double> to_doubles() const;
   std::vector<int64_t> to_ints() const;
   /// String elements (kUnicode decoded to UTF-8; trailing NULs stripped). Throws for numeric arrays.
@@ -64,6 +66,9 @@ void write_npy(const std::string& path, const NpyArray& a);
 /// Reads every member of an npz (keys without the ".npy" suffix). Pickled object members are skipped (they
 /// cannot be read safely); the plain arrays beside them are returned.
 Npz read_npz(const std::string& path);
+/// Checks that `path` is a well-formed zip whose every member (stored or deflated) matches its CRC-32; throws Error
+/// naming the file and member otherwise. Used before handing a zip-based file to a less careful reader.
+void verify_zip_file(const std::string& path);
 /// Writes atomically; `compress` deflates each member.
 void write_npz(const std::string& path, const Npz& arrays, bool compress = true);
 

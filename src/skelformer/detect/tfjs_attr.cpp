@@ -26,12 +26,13 @@ std::string base64_decode(const std::string& s) {
     return -1;
   };
   std::string out;
-  int buf = 0, bits = 0;
+  uint32_t buf = 0;  // only the low 14 bits are ever pending: keep it masked so the shift cannot overflow
+  int bits = 0;
   for (char c : s) {
     if (c == '=') break;
     int v = val(c);
     SF_THROW_IF(v < 0, "invalid base64 character '{}' in attribute string '{}'", c, s);
-    buf = (buf << 6) | v;
+    buf = ((buf << 6) | uint32_t(v)) & 0xffffffu;
     bits += 6;
     if (bits >= 8) {
       bits -= 8;

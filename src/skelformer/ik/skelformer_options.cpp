@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <utility>
+
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 
@@ -89,6 +91,29 @@ void SkelFormerOptions::validate(const std::string& what) const {
   SF_THROW_IF(kinematic_distance < 0, "{}: kinematic_distance must be >= 0 (0 = off), got {}", what,
               kinematic_distance);
   SF_THROW_IF(!(dropout >= 0.0 && dropout < 1.0), "{}: dropout must be in [0, 1), got {}", what, dropout);
+  // Upper bounds: options also come from weights files, and a damaged or hostile one must not make the network's
+  // constructor allocate gigabytes. The paper preset is far inside them (~4 M parameters).
+  auto at_most = [&](int v, int cap, const char* name) {
+    SF_THROW_IF(v > cap, "{}: {} must be <= {}, got {}", what, name, cap, v);
+  };
+  at_most(num_keypoints, 1024, "num_keypoints");
+  at_most(num_joints, 256, "num_joints");
+  at_most(num_betas, 512, "num_betas");
+  at_most(id_embedding, 2048, "id_embedding");
+  at_most(hidden, 2048, "hidden");
+  at_most(heads, 64, "heads");
+  at_most(ffn, 8192, "ffn");
+  at_most(head_hidden, 8192, "head_hidden");
+  for (auto [v, name] : {std::pair{encoder_blocks, "encoder_blocks"}, {pose_blocks, "pose_blocks"},
+                         {shape_blocks, "shape_blocks"}, {head_blocks, "head_blocks"}})
+    at_most(v, 32, name);
+  at_most(kinematic_distance, 256, "kinematic_distance");
+  // Rough parameter count: attention and feed-forward per block, the heads' hidden layers.
+  const double blocks = double(encoder_blocks) + pose_blocks + shape_blocks;
+  const double params = blocks * (4.0 * hidden * hidden + 2.0 * hidden * ffn) +
+                        (head_blocks + 1.0) * double(head_hidden) * head_hidden + double(num_keypoints) * id_embedding;
+  SF_THROW_IF(params > 2e8, "{}: the options describe a network of ~{:.0f} M parameters, more than the 200 M this "
+              "program builds", what, params / 1e6);
 }
 
 std::string SkelFormerOptions::to_json() const {

@@ -10,6 +10,8 @@
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
+#include "skelformer/core/npy.h"
+#include "skelformer/core/tensor_npy.h"
 
 namespace skelformer {
 namespace {
@@ -64,8 +66,8 @@ void save_skelformer_weights(const std::string& path, SkelFormer& model, const W
   write_file_atomic(path, bytes.str());
 }
 
-LoadedWeights load_skelformer_weights(const std::string& path) {
-  SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
+namespace {
+LoadedWeights load_weights_archive(const std::string& path) {
   torch::serialize::InputArchive a;
   try {
     a.load_from(path);
@@ -82,7 +84,16 @@ LoadedWeights load_skelformer_weights(const std::string& path) {
   w.meta.info = read_string(a, "info", path);
   at::Tensor parents;
   a.read("parents", parents);
-  w.meta.parents = std::vector<int64_t>(parents.data_ptr<int64_t>(), parents.data_ptr<int64_t>() + parents.numel());
+  const int64_t J = w.meta.options.num_joints;
+  SF_THROW_IF(parents.scalar_type() != at::kLong || parents.dim() != 1 || parents.numel() != J,
+              "{}: 'parents' is {} {}, expected [num_joints={}] int64", path, c10::toString(parents.scalar_type()),
+              shape_string(parents.sizes()), J);
+  parents = parents.contiguous();
+  w.meta.parents = std::vector<int64_t>(parents.data_ptr<int64_t>(), parents.data_ptr<int64_t>() + J);
+  for (int64_t j = 0; j < J; ++j)
+    SF_THROW_IF(w.meta.parents[j] < -1 || w.meta.parents[j] >= j,
+                "{}: parents[{}] = {}, expected -1 (a root) or a joint that precedes it",
+                path, j, w.meta.parents[j]);
   w.model = SkelFormer(w.meta.options, w.meta.parents);
   torch::serialize::InputArchive sub;
   try {
@@ -93,6 +104,22 @@ LoadedWeights load_skelformer_weights(const std::string& path) {
   }
   w.model->eval();
   return w;
+}
+}  // namespace
+
+LoadedWeights load_skelformer_weights(const std::string& path) {
+  SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
+  // LibTorch's archive reader parses TorchScript source from the zip and trusts it: a damaged file can crash it
+  // (fuzz/regressions/ik_weights). Every member's CRC is checked first, so truncation and corruption are refused
+  // here; a file crafted to pass the CRCs is still LibTorch's to parse (docs/fuzzing.md).
+  verify_zip_file(path);
+  try {
+    return load_weights_archive(path);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {  // c10::Error, torch::jit::ErrorReport from a damaged archive's pickle
+    SF_THROW("{}: cannot read as a SkelFormer weights file (damaged, or not one): {}", path, e.what());
+  }
 }
 
 void check_weights_compatible(const WeightsMeta& meta, const BodyModel& body, const std::string& wpath) {

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#if SKELFORMER_HAVE_YAML_CPP
+#include <yaml-cpp/yaml.h>
+#endif
 #include <toml++/toml.h>
 
 #include <algorithm>
@@ -144,11 +147,35 @@ Camera json_camera(const nlohmann::json& j, const std::string& default_name, con
 
 cv::FileStorage open_storage(const std::string& path) {
   SF_THROW_IF(!path_exists(path), "{}: file not found", path);
+  // YAML and XML are text: no C0 control character but tab, LF and CR. OpenCV's YAML reader loops forever on
+  // some of them (a form feed after the %YAML line), so they are refused before it sees the file.
+  const std::string text = read_file(path);
+  for (size_t i = 0; i < text.size(); ++i) {
+    const unsigned char ch = static_cast<unsigned char>(text[i]);
+    SF_THROW_IF((ch < 0x20 && ch != '\t' && ch != '\n' && ch != '\r') || ch == 0x7f,
+                "{}: byte {} (0x{:02x}) is a control character, expected a YAML or XML text file", path, i, int(ch));
+  }
+#if SKELFORMER_HAVE_YAML_CPP
+  // OpenCV 4.6's YAML reader loops forever on some malformed files (a sequence entry after a map key at another
+  // indentation); a file that a conforming YAML parser rejects is refused before OpenCV reads it. OpenCV writes
+  // its own directive line "%YAML:1.0", which is not YAML's "%YAML 1.0": it is skipped for this check.
+  if (lower(fs::path(path).extension().string()) != ".xml") {
+    std::string yaml = text;
+    if (yaml.rfind("%YAML", 0) == 0) yaml.erase(0, yaml.find('\n') == std::string::npos ? yaml.size() : yaml.find('\n'));
+    try {
+      (void)YAML::LoadAll(yaml);
+    } catch (const YAML::Exception& e) {
+      SF_THROW("{}: malformed YAML at line {}, column {}: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg);
+    }
+  }
+#endif
   try {
     cv::FileStorage fs(path, cv::FileStorage::READ);
     SF_THROW_IF(!fs.isOpened(), "{}: cannot be read as an OpenCV FileStorage (YAML/XML) file", path);
     return fs;
-  } catch (const cv::Exception& e) {
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {  // cv::Exception, and std::length_error from hostile string lengths
     SF_THROW("{}: malformed OpenCV FileStorage file: {}", path, e.what());
   }
 }
@@ -160,6 +187,17 @@ cv::Mat storage_mat(const cv::FileStorage& fs, const std::string& key, const std
     return {};
   }
   cv::Mat m;
+  // An opencv-matrix node's rows and cols are taken on trust by OpenCV, which allocates rows x cols before it
+  // looks at `data`: a header claiming 10^9 x 10^9 must be refused here.
+  if (n.isMap()) {
+    cv::FileNode rows = n["rows"], cols = n["cols"], data = n["data"];
+    SF_THROW_IF(!rows.isInt() || !cols.isInt() || !data.isSeq(),
+                "{}: field '{}' is not an opencv-matrix (expected integer rows and cols and a data list)", where, key);
+    const int64_t r = int(rows), c = int(cols);
+    SF_THROW_IF(r < 0 || c < 0 || r > 4096 || c > 4096 || int64_t(data.size()) < r * c,
+                "{}: field '{}' claims {} x {} values but holds {} (a calibration matrix is at most 4096 x 4096)", where,
+                key, r, c, data.size());
+  }
   try {
     if (n.isSeq()) {
       std::vector<double> v;
@@ -168,7 +206,7 @@ cv::Mat storage_mat(const cv::FileStorage& fs, const std::string& key, const std
     } else {
       n >> m;
     }
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {  // cv::Exception, std::length_error
     SF_THROW("{}: field '{}' is not a matrix: {}", where, key, e.what());
   }
   SF_THROW_IF(m.empty() && required, "{}: field '{}' is empty", where, key);
@@ -265,7 +303,7 @@ std::vector<Camera> read_calibration_json(const std::string& path, const Calibra
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(read_file(path));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, out_of_range (number overflow)
     SF_THROW("{}: malformed JSON: {}", path, e.what());
   }
   SF_THROW_IF(!j.is_object(), "{}: expected a JSON object with 'cameras'", path);
@@ -346,8 +384,8 @@ std::vector<Camera> read_calibration_opencv(const std::string& path, const Calib
   return cams;
 }
 
-std::vector<Camera> read_calibration(const std::string& path, const CalibrationReadOptions& opt) {
-  SF_THROW_IF(!path_exists(path), "{}: calibration file not found", path);
+namespace {
+std::vector<Camera> read_calibration_any(const std::string& path, const CalibrationReadOptions& opt) {
   const fs::path p(path);
   if (fs::is_directory(p)) {
     const fs::path in = p / "intri.yml", ex = p / "extri.yml";
@@ -368,6 +406,18 @@ std::vector<Camera> read_calibration(const std::string& path, const CalibrationR
     return read_calibration_opencv(path, opt);
   }
   SF_THROW("{}: unknown calibration format '{}' (expected .toml, .json, .yml/.yaml/.xml or an EasyMocap folder)", path, ext);
+}
+}  // namespace
+
+std::vector<Camera> read_calibration(const std::string& path, const CalibrationReadOptions& opt) {
+  SF_THROW_IF(!path_exists(path), "{}: calibration file not found", path);
+  try {
+    return read_calibration_any(path, opt);
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {  // a parsing library's own exception (OpenCV, toml++, JSON) missed above
+    SF_THROW("{}: malformed calibration file: {}", path, e.what());
+  }
 }
 
 void write_calibration_toml(const std::string& path, const std::vector<Camera>& cams) {

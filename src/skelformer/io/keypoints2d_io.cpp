@@ -79,7 +79,7 @@ double num_or_nan(const json& v, const std::string& where, const std::string& fi
 json parse_json_file(const std::string& path) {
   try {
     return json::parse(read_file(path));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number that overflows
     SF_THROW("{}: malformed or truncated JSON: {}", path, e.what());
   }
 }
