@@ -30,11 +30,18 @@ Registrar::Registrar(const char* name, FuzzFn fn) {
   set_log_level(LogLevel::kOff);
 }
 
+// The scratch folder of this process ("" until fresh_dir is first called).
+std::string& scratch_dir() {
+  static std::string dir;
+  return dir;
+}
+
 std::string fresh_dir() {
   static const std::string dir = [] {
     fs::path base = fs::is_directory("/dev/shm") ? fs::path("/dev/shm") : fs::temp_directory_path();
     return (base / ("sf_fuzz_" + std::to_string(::getpid()))).string();
   }();
+  scratch_dir() = dir;
   std::error_code ec;
   fs::remove_all(dir, ec);
   fs::create_directories(dir, ec);
@@ -107,7 +114,10 @@ void expect_clean(const std::string& must_name, const std::function<void()>& par
   try {
     parse();
   } catch (const Error& e) {
-    if (std::string(e.what()).find(must_name) != std::string::npos) {
+    // The file the user gave, or another file of the input (a TF.js model's weight shard, an EasyMocap extri.yml).
+    const std::string msg = e.what();
+    if (msg.find(must_name) != std::string::npos ||
+        (!scratch_dir().empty() && msg.find(scratch_dir() + "/") != std::string::npos)) {
       last_rejection() = e.what();
       return;
     }

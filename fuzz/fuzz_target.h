@@ -6,7 +6,7 @@
 // reports as a finding:
 //   - an exception that is not skelformer::Error (a std::out_of_range, a JSON library's type_error, c10::Error,
 //     std::bad_alloc ...): the user would see a message that does not say which file or field is wrong;
-//   - a skelformer::Error whose message does not name the file;
+//   - a skelformer::Error whose message names no file of the input;
 //   - a crash, a hang, a sanitizer report or an allocation above the fuzzer's limit (the drivers' business).
 //
 // Each fuzz_<name>.cpp defines one target with SF_FUZZ_TARGET(<name>) { ... } over `const FuzzInput& in`.
@@ -59,7 +59,8 @@ bool known_layout(const std::string& name);
 std::vector<std::string_view> split_parts(std::string_view text, std::string_view marker, size_t max_parts);
 
 /// Runs `parse`; returns normally when it returns or throws skelformer::Error whose message contains
-/// `must_name` (the file or folder the user gave). Anything else prints what happened and aborts.
+/// `must_name` (the file or folder the user gave) or another file of the input (in fresh_dir()). Anything else
+/// prints what happened and aborts.
 void expect_clean(const std::string& must_name, const std::function<void()>& parse);
 
 /// The message of the last input's clean rejection, "" when the parser accepted it (the replay prints it).

@@ -269,6 +269,17 @@ std::map<std::string, Value> decode_group(const nlohmann::json& group, const std
   return out;
 }
 
+// build_plan with the JSON library's exceptions (a node without "name" or "op", a field of the wrong type)
+// turned into Error naming the file.
+std::unique_ptr<TfjsPlan> build_plan_checked(const nlohmann::json& model, const std::map<std::string, Value>& weights,
+                                             const std::string& what) {
+  try {
+    return build_plan(model, weights, what);
+  } catch (const nlohmann::json::exception& e) {
+    SF_THROW("{}: bad modelTopology ({})", what, e.what());
+  }
+}
+
 }  // namespace
 
 TfjsGraphModel TfjsGraphModel::from_json(const std::string& text, const std::string& weight_bytes,
@@ -285,7 +296,7 @@ TfjsGraphModel TfjsGraphModel::from_json(const std::string& text, const std::str
     SF_THROW("{}: bad weightsManifest ({})", what, e.what());
   }
   TfjsGraphModel m;
-  m.plan_ = build_plan(model, weights, what);
+  m.plan_ = build_plan_checked(model, weights, what);
   return m;
 }
 
@@ -304,7 +315,7 @@ TfjsGraphModel TfjsGraphModel::load(const std::string& path) {
     SF_THROW("{}: bad weightsManifest ({})", path, e.what());
   }
   TfjsGraphModel m;
-  m.plan_ = build_plan(model, weights, path);
+  m.plan_ = build_plan_checked(model, weights, path);
   return m;
 }
 

@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -161,7 +162,15 @@ cv::FileStorage open_storage(const std::string& path) {
   // its own directive line "%YAML:1.0", which is not YAML's "%YAML 1.0": it is skipped for this check.
   if (lower(fs::path(path).extension().string()) != ".xml") {
     std::string yaml = text;
-    if (yaml.rfind("%YAML", 0) == 0) yaml.erase(0, yaml.find('\n') == std::string::npos ? yaml.size() : yaml.find('\n'));
+    if (yaml.rfind("%YAML", 0) == 0) {
+      const size_t eol = std::min(yaml.find('\n'), yaml.size());
+      std::string directive = yaml.substr(0, eol);
+      if (!directive.empty() && directive.back() == '\r') directive.pop_back();
+      const bool known = directive.size() == 9 && (directive[5] == ':' || directive[5] == ' ') &&
+                         directive.compare(6, 2, "1.") == 0 && std::isdigit(static_cast<unsigned char>(directive[8]));
+      SF_THROW_IF(!known, "{}: line 1 is '{}', expected the YAML directive '%YAML:1.0'", path, directive.substr(0, 40));
+      yaml.erase(0, eol);
+    }
     try {
       (void)YAML::LoadAll(yaml);
     } catch (const YAML::Exception& e) {

@@ -65,6 +65,10 @@ void set_kp(float* d, double x, double y, double s) {
   d[0] = static_cast<float>(x);
   d[1] = static_cast<float>(y);
   d[2] = static_cast<float>(std::min(1.0, s));
+  if (!std::isfinite(d[0]) || !std::isfinite(d[1])) {  // finite as double, beyond float's range: missing too
+    d[0] = d[1] = kNaNf;
+    d[2] = 0.f;
+  }
 }
 
 // A number, or NaN for null (a missing value); anything else (a string, an array ...) is an error naming the file
@@ -332,9 +336,16 @@ View read_csv_file(const std::string& path, const std::vector<std::string>& name
     const auto f = split_csv(line);
     SF_THROW_IF(f.size() != header.size(), "{}: row {} has {} fields, the header has {} (truncated file?)", path, row + 2,
                 f.size(), header.size());
-    const int64_t fr = frame_col >= 0 ? static_cast<int64_t>(parse(f[frame_col], "frame")) : row;
+    // Frame and person columns are integers; a value outside the range (or NaN) is an error, not a cast.
+    auto index = [&](const std::string& cell, const char* what, double lo, double hi) {
+      const double v = parse(cell, what);
+      SF_THROW_IF(!(v >= lo && v <= hi) || v != std::floor(v), "{}: row {}: {} '{}' is not an integer in [{}, {}]", path,
+                  row + 2, what, cell, lo, hi);
+      return static_cast<int64_t>(v);
+    };
+    const int64_t fr = frame_col >= 0 ? index(f[frame_col], "frame", 0, 1e12) : row;
     Person p;
-    p.id = person_col >= 0 ? static_cast<int32_t>(parse(f[person_col], "person")) : -1;
+    p.id = person_col >= 0 ? static_cast<int32_t>(index(f[person_col], "person", -1, 2147483647.0)) : -1;
     p.kps.assign(3 * K, 0.f);
     for (size_t k = 0; k < K; ++k)
       set_kp(p.kps.data() + 3 * k, parse(f[cols[k][0]], "x"), parse(f[cols[k][1]], "y"),
@@ -442,6 +453,13 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
     }
     for (const auto& fr : v.frames) P = std::max(P, fr.size());
   }
+  // A frame span far beyond the frames present is a corrupt number, not a sparse capture: refused before the
+  // [C, F, P, K, 3] array is allocated (frame numbers come from file names and JSON fields).
+  size_t present = 0;
+  for (const auto& v : views) present = std::max(present, v.frames.size());
+  SF_THROW_IF(lo <= hi && uint64_t(hi) - uint64_t(lo) >= 100 * uint64_t(present) + 1000,
+              "{}: frame numbers span {}..{} but only {} frames are present (a frame number is corrupt)",
+              fmt::join(cams, ", "), lo, hi, present);
   MultiViewKeypoints2D kp;
   const int64_t F = views.empty() || lo > hi ? 0 : hi - lo + 1;
   kp.resize(static_cast<int64_t>(views.size()), F, static_cast<int64_t>(P), out_layout.size());
@@ -491,11 +509,15 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
             d[1] = s[1] + (v.pixel_centre ? kPixelShift : 0.f);
           }
           d[2] = s[2];
+          if (!std::isfinite(d[0]) || !std::isfinite(d[1])) {  // normalised x image size beyond float: missing
+            d[0] = d[1] = kNaNf;
+            d[2] = 0.f;
+          }
         }
       }
     }
   }
-  kp.validate("2D keypoints");
+  kp.validate(fmt::format("{}", fmt::join(cams, ", ")));
   return kp;
 }
 
