@@ -277,6 +277,10 @@ std::unique_ptr<TfjsPlan> build_plan_checked(const nlohmann::json& model, const 
     return build_plan(model, weights, what);
   } catch (const nlohmann::json::exception& e) {
     SF_THROW("{}: bad modelTopology ({})", what, e.what());
+  } catch (const std::invalid_argument& e) {  // std::stoll of a shape or integer field that is not a number
+    SF_THROW("{}: bad modelTopology (a number field holds no number: {})", what, e.what());
+  } catch (const std::out_of_range& e) {
+    SF_THROW("{}: bad modelTopology (a number field is out of range: {})", what, e.what());
   }
 }
 

@@ -162,7 +162,10 @@ cv::FileStorage open_storage(const std::string& path) {
   // its own directive line "%YAML:1.0", which is not YAML's "%YAML 1.0": it is skipped for this check.
   if (lower(fs::path(path).extension().string()) != ".xml") {
     std::string yaml = text;
-    if (yaml.rfind("%YAML", 0) == 0) {
+    // OpenCV writes every YAML FileStorage (EasyMocap's files included) with the directive line first.
+    SF_THROW_IF(yaml.rfind("%YAML", 0) != 0, "{}: line 1 is not '%YAML:1.0' (an OpenCV FileStorage YAML file starts "
+                "with it)", path);
+    {
       const size_t eol = std::min(yaml.find('\n'), yaml.size());
       std::string directive = yaml.substr(0, eol);
       if (!directive.empty() && directive.back() == '\r') directive.pop_back();
@@ -172,7 +175,9 @@ cv::FileStorage open_storage(const std::string& path) {
       yaml.erase(0, eol);
     }
     try {
-      (void)YAML::LoadAll(yaml);
+      // The top level of a FileStorage is a map of named fields.
+      for (const YAML::Node& doc : YAML::LoadAll(yaml))
+        SF_THROW_IF(!doc.IsMap() && !doc.IsNull(), "{}: the YAML document is not a map of named fields", path);
     } catch (const YAML::Exception& e) {
       SF_THROW("{}: malformed YAML at line {}, column {}: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg);
     }
