@@ -13,6 +13,7 @@
 
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
+#include "skelformer/io/keypoints2d_io.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace fs = std::filesystem;
@@ -90,6 +91,18 @@ bool known_layout(const std::string& name) {
   if (std::find(names.begin(), names.end(), name) != names.end()) return true;
   last_rejection() = "skipped: unknown layout '" + name + "' in the options line";
   return false;
+}
+
+void read_keypoints2d_file(const FuzzInput& in, const std::string& file_name) {
+  std::string_view text = in.text();
+  auto options = take_options(text);
+  const std::string path = write_file(fresh_dir(), file_name, text);
+  Keypoints2DReadOptions ro;
+  ro.layout = options.count("layout") ? options["layout"] : "coco17";
+  if (!known_layout(ro.layout)) return;
+  ro.image_width = options.count("width") ? std::atoi(options["width"].c_str()) : 0;
+  ro.image_height = options.count("height") ? std::atoi(options["height"].c_str()) : 0;
+  expect_clean(path, [&] { (void)read_keypoints2d({path}, ro); });
 }
 
 std::vector<std::string_view> split_parts(std::string_view text, std::string_view marker, size_t max_parts) {

@@ -55,6 +55,10 @@ std::map<std::string, std::string> take_options(std::string_view& text);
 /// argument, which the CLI checks before any file is read: inputs naming an unknown one are skipped.
 bool known_layout(const std::string& name);
 
+/// The 2D keypoint targets that read one file (MMPose/COCO/MediaPipe JSON, CSV, npz): writes the input (after its
+/// options line "#sf layout=<name> width=<px> height=<px>", default coco17) as `file_name` and reads it.
+void read_keypoints2d_file(const FuzzInput& in, const std::string& file_name);
+
 /// Splits `text` at each occurrence of `marker` (a line of its own in the seeds, e.g. "\n#file\n").
 std::vector<std::string_view> split_parts(std::string_view text, std::string_view marker, size_t max_parts);
 
