@@ -22,25 +22,57 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
+AtomicFileWriter::AtomicFileWriter(const std::string& path)
+    : path_(path), tmp_(path + ".tmp." + std::to_string(::getpid())) {
+  f_ = std::fopen(tmp_.c_str(), "wb");
+  SF_THROW_IF(!f_, "{}: cannot open for writing ({})", path_, std::strerror(errno));
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (committed_) return;
+  if (f_) std::fclose(f_);
+  std::remove(tmp_.c_str());
+}
+
+void AtomicFileWriter::fail(const std::string& what) {
+  const int e = errno;
+  if (f_) std::fclose(f_);
+  f_ = nullptr;
+  std::remove(tmp_.c_str());
+  SF_THROW("{}: {} ({})", path_, what, std::strerror(e));
+}
+
+void AtomicFileWriter::write(const void* data, size_t n) {
+  SF_CHECK(f_ && !committed_);
+  if (n == 0) return;
+  const size_t got = std::fwrite(data, 1, n, f_);
+  if (got != n) fail(fmt::format("write failed after {} of {} bytes", size_ + got, size_ + n));
+  size_ += n;
+}
+
+void AtomicFileWriter::write_at(uint64_t offset, const void* data, size_t n) {
+  SF_CHECK(f_ && !committed_ && offset <= size_ && n <= size_ - offset);
+  if (n == 0) return;
+  if (::fseeko(f_, static_cast<off_t>(offset), SEEK_SET) != 0)
+    fail(fmt::format("cannot seek back to byte {} of {}", offset, size_));
+  if (std::fwrite(data, 1, n, f_) != n) fail(fmt::format("rewriting {} bytes at byte {} failed", n, offset));
+  if (::fseeko(f_, 0, SEEK_END) != 0) fail(fmt::format("cannot seek to the end ({} bytes)", size_));
+}
+
+void AtomicFileWriter::commit() {
+  SF_CHECK(f_ && !committed_);
+  bool ok = std::fflush(f_) == 0;
+  ok = (std::fclose(f_) == 0) && ok;
+  f_ = nullptr;
+  if (!ok) fail(fmt::format("write failed after {} of {} bytes", size_, size_));
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) fail("cannot move the finished file into place");
+  committed_ = true;
+}
+
 void write_file_atomic(const std::string& path, const std::string& bytes) {
-  std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    SF_THROW_IF(!f, "{}: cannot open for writing ({})", path, std::strerror(errno));
-    size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
-    bool ok = n == bytes.size();
-    ok = (std::fflush(f) == 0) && ok;
-    ok = (std::fclose(f) == 0) && ok;
-    if (!ok) {
-      std::remove(tmp.c_str());
-      SF_THROW("{}: write failed after {} of {} bytes ({})", path, n, bytes.size(), std::strerror(errno));
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    int e = errno;
-    std::remove(tmp.c_str());
-    SF_THROW("{}: cannot move the finished file into place ({})", path, std::strerror(e));
-  }
+  AtomicFileWriter w(path);
+  w.write(bytes.data(), bytes.size());
+  w.commit();
 }
 
 bool path_exists(const std::string& path) {
