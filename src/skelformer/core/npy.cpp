@@ -1,8 +1,13 @@
 #include "skelformer/core/npy.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <climits>
 #include <cstring>
 #include <numeric>
 
@@ -156,8 +161,8 @@ void need_bytes(const std::string& s, size_t o, size_t n) {
   SF_THROW_IF(o > s.size() || s.size() - o < n, "truncated or corrupt data: a {}-byte field at offset {} lies past "
               "the end ({} bytes)", n, o, s.size());
 }
-// True when [o, o + n) lies inside s (no overflow for any o, n).
-bool inside(const std::string& s, uint64_t o, uint64_t n) { return o <= s.size() && n <= s.size() - o; }
+// True when [o, o + n) lies inside a file of `size` bytes (no overflow for any o, n).
+bool inside(uint64_t size, uint64_t o, uint64_t n) { return o <= size && n <= size - o; }
 uint16_t rd16(const std::string& s, size_t o) {
   need_bytes(s, o, 2);
   return uint16_t(uint8_t(s[o]) | (uint8_t(s[o + 1]) << 8));
@@ -167,50 +172,204 @@ uint64_t rd64(const std::string& s, size_t o) { return uint64_t(rd32(s, o)) | (u
 void wr16(std::string& s, uint16_t v) { s.push_back(char(v & 0xff)); s.push_back(char(v >> 8)); }
 void wr32(std::string& s, uint32_t v) { wr16(s, uint16_t(v & 0xffff)); wr16(s, uint16_t(v >> 16)); }
 
-std::string inflate_raw(const std::string& in, size_t offset, size_t csize, size_t usize, const std::string& what) {
+// CRC-32 of any length (zlib's length argument is 32-bit).
+uint32_t crc32_of(uint32_t crc, const uint8_t* p, uint64_t n) {
+  while (n > 0) {
+    const uInt k = static_cast<uInt>(std::min<uint64_t>(n, uint64_t(1) << 30));
+    crc = static_cast<uint32_t>(crc32(crc, p, k));
+    p += k;
+    n -= k;
+  }
+  return crc;
+}
+
+// How much of a member is read, inflated or deflated at a time.
+constexpr size_t kChunk = size_t(1) << 18;
+
+// A zip file read by offset (pread), never whole. Every read is bounds-checked against the file's size with
+// the messages of the in-memory field readers above, so a corrupt offset is an Error, never a read elsewhere.
+class ZipFileReader {
+ public:
+  explicit ZipFileReader(const std::string& path) : path_(path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    SF_THROW_IF(fd_ < 0, "{}: cannot open for reading ({})", path, std::strerror(errno));
+    struct stat st;
+    if (::fstat(fd_, &st) != 0) {
+      const int e = errno;
+      ::close(fd_);
+      SF_THROW("{}: cannot read ({})", path, std::strerror(e));
+    }
+    if (!S_ISREG(st.st_mode)) {
+      ::close(fd_);
+      SF_THROW("{}: not a regular file{}, expected an npz file", path, S_ISDIR(st.st_mode) ? " (a folder)" : "");
+    }
+    size_ = static_cast<uint64_t>(st.st_size);
+  }
+  ~ZipFileReader() { ::close(fd_); }
+  ZipFileReader(const ZipFileReader&) = delete;
+  ZipFileReader& operator=(const ZipFileReader&) = delete;
+
+  uint64_t size() const { return size_; }
+  void read_into(uint64_t o, uint64_t n, void* out) const {
+    SF_THROW_IF(!inside(size_, o, n), "truncated or corrupt data: a {}-byte field at offset {} lies past the end ({} "
+                "bytes)", n, o, size_);
+    auto* p = static_cast<uint8_t*>(out);
+    while (n > 0) {
+      const ssize_t got = ::pread(fd_, p, static_cast<size_t>(std::min<uint64_t>(n, uint64_t(1) << 30)),
+                                  static_cast<off_t>(o));
+      if (got < 0 && errno == EINTR) continue;
+      SF_THROW_IF(got <= 0, "{}: read error at byte {} ({})", path_, o, got < 0 ? std::strerror(errno) : "file shrank");
+      p += got;
+      o += static_cast<uint64_t>(got);
+      n -= static_cast<uint64_t>(got);
+    }
+  }
+  std::string read(uint64_t o, uint64_t n) const {
+    SF_THROW_IF(!inside(size_, o, n), "truncated or corrupt data: a {}-byte field at offset {} lies past the end ({} "
+                "bytes)", n, o, size_);
+    std::string s(static_cast<size_t>(n), '\0');
+    read_into(o, n, s.data());
+    return s;
+  }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  uint64_t size_ = 0;
+};
+
+// Bytes [base, base + data.size()) of a file, read with the file's offsets (a field that lies outside them is
+// an Error naming its file offset).
+struct FileBytes {
+  std::string data;
+  uint64_t base = 0;
+  uint64_t file_size = 0;
+  bool has(uint64_t o, uint64_t n) const { return o >= base && inside(data.size(), o - base, n); }
+  void need(uint64_t o, uint64_t n) const {
+    SF_THROW_IF(!has(o, n), "truncated or corrupt data: a {}-byte field at offset {} lies past the end ({} bytes)", n,
+                o, file_size);
+  }
+  uint16_t u16(uint64_t o) const { need(o, 2); return rd16(data, size_t(o - base)); }
+  uint32_t u32(uint64_t o) const { need(o, 4); return rd32(data, size_t(o - base)); }
+  uint64_t u64(uint64_t o) const { need(o, 8); return rd64(data, size_t(o - base)); }
+};
+
+// Inflates the raw deflate member at [offset, offset + csize) of `f`, which must give exactly `usize` bytes, into
+// `dest` (usize bytes) or, when dest is null, into a small scratch buffer (only its CRC is wanted). The input is
+// read kChunk bytes at a time. Returns the CRC-32 of the output.
+uint32_t inflate_member(const ZipFileReader& f, uint64_t offset, uint64_t csize, uint64_t usize, uint8_t* dest,
+                        const std::string& what) {
   // Deflate expands at most ~1032:1, so a larger claim is a corrupt (or hostile) header, refused before the
   // output buffer is allocated; zlib's counters are 32-bit.
   SF_THROW_IF(usize > 1032 * uint64_t(csize) + 1024 || usize >= 0xffffffffu || csize >= 0xffffffffu,
               "{}: corrupt zip member: {} compressed bytes cannot inflate to the {} bytes its header claims", what,
               csize, usize);
-  std::string out(usize, '\0');
   z_stream zs{};
   SF_THROW_IF(inflateInit2(&zs, -MAX_WBITS) != Z_OK, "{}: zlib init failed", what);
-  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data() + offset));
-  zs.avail_in = static_cast<uInt>(csize);
-  zs.next_out = reinterpret_cast<Bytef*>(out.data());
-  zs.avail_out = static_cast<uInt>(usize);
-  int rc = inflate(&zs, Z_FINISH);
-  size_t produced = zs.total_out;
-  inflateEnd(&zs);
+  struct End {
+    z_stream* zs;
+    ~End() { inflateEnd(zs); }
+  } end{&zs};
+  std::vector<uint8_t> in(static_cast<size_t>(std::min<uint64_t>(csize, kChunk)));
+  std::vector<uint8_t> scratch(dest ? 0 : static_cast<size_t>(std::min<uint64_t>(std::max<uint64_t>(usize, 1), kChunk)));
+  uint8_t none = 0;  // zlib wants an output pointer even when there is no room
+  uint64_t read = 0, produced = 0;
+  uint32_t crc = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
+  int rc = Z_OK;
+  for (;;) {
+    if (zs.avail_in == 0 && read < csize) {
+      const uint64_t n = std::min<uint64_t>(kChunk, csize - read);
+      f.read_into(offset + read, n, in.data());
+      zs.next_in = in.data();
+      zs.avail_in = static_cast<uInt>(n);
+      read += n;
+    }
+    uint8_t* out = dest ? (produced < usize ? dest + produced : &none) : scratch.data();
+    zs.next_out = out;
+    zs.avail_out = static_cast<uInt>(dest ? usize - produced : std::min<uint64_t>(scratch.size(), usize - produced));
+    rc = inflate(&zs, Z_NO_FLUSH);
+    const size_t got = static_cast<size_t>(zs.next_out - out);
+    crc = crc32_of(crc, out, got);
+    produced += got;
+    // Z_BUF_ERROR: no progress was possible, i.e. the input ended early or the data inflate to more bytes than
+    // the header claims; anything else but Z_OK is corrupt data.
+    if (rc != Z_OK) break;
+  }
   SF_THROW_IF(rc != Z_STREAM_END || produced != usize, "{}: corrupt deflate data (zlib {}, {} of {} bytes)", what,
               rc, produced, usize);
-  return out;
+  return crc;
 }
 
-// Z_BEST_SPEED: on float arrays (a 4,097-frame solve result, 8 MB) level 1 writes 5 % more bytes than zlib's
-// default level 6 in a quarter of the time (0.24 against 0.98 s), and the writing was a fifth of `solve`.
-std::string deflate_raw(const std::string& in) {
-  z_stream zs{};
-  SF_CHECK(deflateInit2(&zs, Z_BEST_SPEED, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) == Z_OK);
-  std::string out(deflateBound(&zs, in.size()), '\0');
-  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
-  zs.avail_in = static_cast<uInt>(in.size());
-  zs.next_out = reinterpret_cast<Bytef*>(out.data());
-  zs.avail_out = static_cast<uInt>(out.size());
-  int rc = deflate(&zs, Z_FINISH);
-  out.resize(zs.total_out);
-  deflateEnd(&zs);
-  SF_CHECK(rc == Z_STREAM_END);
-  return out;
-}
+// Feeds one zip member's bytes, as they come, into the CRC and (deflated with Z_BEST_SPEED, or stored) into the
+// file. Z_BEST_SPEED: on float arrays (a 4,097-frame solve result, 8 MB) level 1 writes 5 % more bytes than
+// zlib's default level 6 in a quarter of the time (0.24 against 0.98 s), and the writing was a fifth of `solve`.
+// Deflate's output does not depend on how its input is split between calls without a flush, so the bytes are
+// those of deflating the member in one call.
+class MemberWriter {
+ public:
+  MemberWriter(AtomicFileWriter& file, bool compress) : file_(file), compress_(compress) {
+    if (compress_) {
+      SF_CHECK(deflateInit2(&zs_, Z_BEST_SPEED, Z_DEFLATED, -MAX_WBITS, 8, Z_DEFAULT_STRATEGY) == Z_OK);
+      out_.resize(kChunk);
+    }
+  }
+  ~MemberWriter() {
+    if (compress_) deflateEnd(&zs_);
+  }
+  MemberWriter(const MemberWriter&) = delete;
+  MemberWriter& operator=(const MemberWriter&) = delete;
+
+  void put(const uint8_t* p, uint64_t n) {
+    crc_ = crc32_of(crc_, p, n);
+    if (!compress_) {
+      file_.write(p, static_cast<size_t>(n));
+      written_ += n;
+      return;
+    }
+    while (n > 0) {
+      const uInt k = static_cast<uInt>(std::min<uint64_t>(n, uint64_t(1) << 30));
+      zs_.next_in = const_cast<Bytef*>(p);
+      zs_.avail_in = k;
+      while (zs_.avail_in > 0) run(Z_NO_FLUSH);
+      p += k;
+      n -= k;
+    }
+  }
+  void put(const std::string& s) { put(reinterpret_cast<const uint8_t*>(s.data()), s.size()); }
+  void finish() {
+    if (compress_)
+      while (run(Z_FINISH) != Z_STREAM_END) {
+      }
+  }
+  uint32_t crc() const { return crc_; }
+  uint64_t written() const { return written_; }
+
+ private:
+  int run(int flush) {
+    zs_.next_out = out_.data();
+    zs_.avail_out = static_cast<uInt>(out_.size());
+    const int rc = deflate(&zs_, flush);
+    SF_CHECK(rc == Z_OK || rc == Z_STREAM_END || rc == Z_BUF_ERROR);
+    const size_t n = out_.size() - zs_.avail_out;
+    file_.write(out_.data(), n);
+    written_ += n;
+    return rc;
+  }
+  AtomicFileWriter& file_;
+  bool compress_;
+  z_stream zs_{};
+  std::vector<uint8_t> out_;
+  uint32_t crc_ = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
+  uint64_t written_ = 0;
+};
 
 // True when .npy bytes declare an object dtype ('|O').
-bool is_object_array(const std::string& b) {
+bool is_object_array(const uint8_t* p, size_t n) {
+  const std::string b(reinterpret_cast<const char*>(p), std::min<size_t>(n, 12));
   if (b.size() < 12 || b.compare(0, 6, "\x93NUMPY") != 0) return false;
   size_t hlen = uint8_t(b[6]) == 1 ? rd16(b, 8) : rd32(b, 8);
   size_t hstart = uint8_t(b[6]) == 1 ? 10 : 12;
-  std::string h = b.substr(hstart, std::min(hlen, b.size() - hstart));
+  std::string h(reinterpret_cast<const char*>(p) + hstart, std::min(hlen, n - hstart));
   auto k = h.find("'descr'");
   return k != std::string::npos && h.find("O'", k) != std::string::npos && h.find("O'", k) < h.find(',', k);
 }
@@ -256,6 +415,55 @@ std::vector<double> NpyArray::to_doubles() const {
 std::vector<int64_t> NpyArray::to_ints() const {
   std::vector<int64_t> out(numel());
   for (int64_t i = 0; i < numel(); ++i) out[i] = element_as_int(*this, i);
+  return out;
+}
+
+namespace {
+// Checks [first, first + count) against the array (count -1: to the end) and returns the count.
+int64_t element_range(const NpyArray& a, int64_t first, int64_t count) {
+  const int64_t n = a.numel();
+  if (count < 0) count = n - first;
+  SF_CHECK(first >= 0 && count >= 0 && first <= n && count <= n - first);
+  return count;
+}
+}  // namespace
+
+void NpyArray::copy_to(double* out, int64_t first, int64_t count) const {
+  count = element_range(*this, first, count);
+  if (dtype == DType::kFloat64) {
+    if (count > 0) std::memcpy(out, bytes.data() + first * 8, size_t(count) * 8);
+  } else if (dtype == DType::kFloat32) {
+    for (int64_t i = 0; i < count; ++i) out[i] = load<float>(bytes.data() + (first + i) * 4);
+  } else {
+    for (int64_t i = 0; i < count; ++i) out[i] = element_as_double(*this, first + i);
+  }
+}
+
+void NpyArray::copy_to(float* out, int64_t first, int64_t count) const {
+  count = element_range(*this, first, count);
+  if (dtype == DType::kFloat32) {
+    if (count > 0) std::memcpy(out, bytes.data() + first * 4, size_t(count) * 4);
+  } else if (dtype == DType::kFloat64) {
+    for (int64_t i = 0; i < count; ++i) out[i] = static_cast<float>(load<double>(bytes.data() + (first + i) * 8));
+  } else {
+    for (int64_t i = 0; i < count; ++i) out[i] = static_cast<float>(element_as_double(*this, first + i));
+  }
+}
+
+void NpyArray::copy_to(int64_t* out, int64_t first, int64_t count) const {
+  count = element_range(*this, first, count);
+  if (dtype == DType::kInt64) {
+    if (count > 0) std::memcpy(out, bytes.data() + first * 8, size_t(count) * 8);
+  } else if (dtype == DType::kInt32) {
+    for (int64_t i = 0; i < count; ++i) out[i] = load<int32_t>(bytes.data() + (first + i) * 4);
+  } else {
+    for (int64_t i = 0; i < count; ++i) out[i] = element_as_int(*this, first + i);
+  }
+}
+
+std::vector<float> NpyArray::to_floats() const {
+  std::vector<float> out(static_cast<size_t>(numel()));
+  copy_to(out.data());
   return out;
 }
 
@@ -355,25 +563,38 @@ NpyArray NpyArray::from_strings(const std::vector<std::string>& v, std::vector<i
 
 NpyArray NpyArray::scalar_string(const std::string& s) { return from_strings({s}, {}); }
 
-NpyArray parse_npy(const std::string& b, const std::string& what) {
-  SF_THROW_IF(b.size() < 10 || b.compare(0, 6, "\x93NUMPY") != 0, "{}: not an .npy array (bad magic)", what);
+namespace {
+// What an .npy header says: the array without its bytes, and where its `need` bytes of data start.
+struct NpyLayout {
+  NpyArray a;
+  size_t data_start = 0;
+  uint64_t need = 0;
+  bool big_endian = false;
+  bool fortran = false;
+};
+
+// Parses the header of the .npy bytes [p, p + size) and checks that they hold the data it declares.
+NpyLayout parse_npy_header(const uint8_t* p, size_t size, const std::string& what) {
+  const std::string b(reinterpret_cast<const char*>(p), std::min<size_t>(size, 12));  // magic, version, length
+  SF_THROW_IF(size < 10 || b.compare(0, 6, "\x93NUMPY") != 0, "{}: not an .npy array (bad magic)", what);
   int major = uint8_t(b[6]);
   size_t hlen, hstart;
   if (major == 1) {
     hlen = rd16(b, 8);
     hstart = 10;
   } else {
-    SF_THROW_IF(b.size() < 12, "{}: truncated .npy header", what);
+    SF_THROW_IF(size < 12, "{}: truncated .npy header", what);
     hlen = rd32(b, 8);
     hstart = 12;
   }
-  SF_THROW_IF(hstart + hlen > b.size(), "{}: truncated .npy header ({} bytes, file has {})", what, hlen, b.size());
-  std::string h = b.substr(hstart, hlen);
+  SF_THROW_IF(hstart + hlen > size, "{}: truncated .npy header ({} bytes, file has {})", what, hlen, size);
+  const std::string h(reinterpret_cast<const char*>(p) + hstart, hlen);
   std::string descr = dict_value(h, "descr", what);
   std::string fortran = dict_value(h, "fortran_order", what);
   std::string shape_s = dict_value(h, "shape", what);
 
-  NpyArray a;
+  NpyLayout l;
+  NpyArray& a = l.a;
   for (size_t i = 0; i < shape_s.size();) {
     while (i < shape_s.size() && (shape_s[i] == ' ' || shape_s[i] == ',')) ++i;
     if (i >= shape_s.size()) break;
@@ -385,7 +606,7 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
   }
   SF_THROW_IF(descr.size() < 2, "{}: bad dtype '{}'", what, descr);
   char order = descr[0];
-  bool big = order == '>';
+  l.big_endian = order == '>';
   std::string body = (order == '<' || order == '>' || order == '|' || order == '=') ? descr.substr(1) : descr;
   char kind = body[0];
   SF_THROW_IF(kind == 'O', "{}: object arrays (pickled Python objects) are not supported; store plain arrays", what);
@@ -412,36 +633,64 @@ NpyArray parse_npy(const std::string& b, const std::string& what) {
       }
     SF_THROW_IF(!found, "{}: unsupported dtype '{}'", what, descr);
   }
-  size_t data_start = hstart + hlen;
+  l.data_start = hstart + hlen;
   // The element count and byte size, refused on overflow: a header may claim any shape.
   uint64_t need = a.itemsize;
   for (int64_t d : a.shape)
     SF_THROW_IF(__builtin_mul_overflow(need, uint64_t(d), &need) || need > (uint64_t(1) << 62),
                 "{}: shape {} of dtype {} is too large", what, a.shape_str(), descr);
-  SF_THROW_IF(b.size() - data_start < need, "{}: truncated data: shape {} dtype {} needs {} bytes, file has {}", what,
-              a.shape_str(), descr, need, b.size() - data_start);
-  a.bytes.assign(b.begin() + data_start, b.begin() + data_start + need);
+  SF_THROW_IF(size - l.data_start < need, "{}: truncated data: shape {} dtype {} needs {} bytes, file has {}", what,
+              a.shape_str(), descr, need, size - l.data_start);
+  l.need = need;
+  l.fortran = fortran.find("True") != std::string::npos;
   a.source = what;
-  if (big) swap_bytes(a.bytes, a.dtype == DType::kUnicode ? 4 : a.dtype == DType::kBytes ? 1 : a.itemsize);
-  if (fortran.find("True") != std::string::npos && a.shape.size() > 1)
-    a.bytes = fortran_to_c(a.bytes, a.shape, a.itemsize);
-  return a;
+  return l;
 }
 
-std::string serialize_npy(const NpyArray& a) {
-  SF_CHECK(int64_t(a.bytes.size()) == a.numel() * int64_t(a.itemsize));
+// The array of `l` once its bytes are in l.a.bytes: little endian, C order.
+NpyArray finish_npy(NpyLayout& l) {
+  NpyArray& a = l.a;
+  if (l.big_endian) swap_bytes(a.bytes, a.dtype == DType::kUnicode ? 4 : a.dtype == DType::kBytes ? 1 : a.itemsize);
+  if (l.fortran && a.shape.size() > 1) a.bytes = fortran_to_c(a.bytes, a.shape, a.itemsize);
+  return std::move(a);
+}
+
+// parse_npy of bytes the caller gives up: the data are moved to the front of `b`, which becomes the array's
+// bytes (no second buffer).
+NpyArray parse_npy_buffer(std::vector<uint8_t>&& b, const std::string& what) {
+  NpyLayout l = parse_npy_header(b.data(), b.size(), what);
+  if (l.need > 0 && l.data_start > 0) std::memmove(b.data(), b.data() + l.data_start, static_cast<size_t>(l.need));
+  b.resize(static_cast<size_t>(l.need));
+  l.a.bytes = std::move(b);
+  return finish_npy(l);
+}
+
+// The .npy header (magic, version, length, the dict padded to 64 bytes) serialize_npy writes before the data.
+std::string npy_header(DType dtype, size_t itemsize, const std::vector<int64_t>& shape_v) {
   std::string shape = "(";
-  for (size_t i = 0; i < a.shape.size(); ++i) shape += std::to_string(a.shape[i]) + ", ";
-  if (a.shape.size() > 1) shape.resize(shape.size() - 2);
-  else if (a.shape.size() == 1) shape.resize(shape.size() - 1);
+  for (size_t i = 0; i < shape_v.size(); ++i) shape += std::to_string(shape_v[i]) + ", ";
+  if (shape_v.size() > 1) shape.resize(shape.size() - 2);
+  else if (shape_v.size() == 1) shape.resize(shape.size() - 1);
   shape += ")";
-  std::string h = "{'descr': '" + descr_of(a.dtype, a.itemsize) + "', 'fortran_order': False, 'shape': " + shape + ", }";
+  std::string h = "{'descr': '" + descr_of(dtype, itemsize) + "', 'fortran_order': False, 'shape': " + shape + ", }";
   size_t total = 10 + h.size() + 1;
   h.append((64 - total % 64) % 64, ' ');
   h.push_back('\n');
   std::string out("\x93NUMPY\x01\x00", 8);
   wr16(out, uint16_t(h.size()));
-  out += h;
+  return out + h;
+}
+}  // namespace
+
+NpyArray parse_npy(const std::string& b, const std::string& what) {
+  NpyLayout l = parse_npy_header(reinterpret_cast<const uint8_t*>(b.data()), b.size(), what);
+  l.a.bytes.assign(b.begin() + l.data_start, b.begin() + l.data_start + l.need);
+  return finish_npy(l);
+}
+
+std::string serialize_npy(const NpyArray& a) {
+  SF_CHECK(int64_t(a.bytes.size()) == a.numel() * int64_t(a.itemsize));
+  std::string out = npy_header(a.dtype, a.itemsize, a.shape);
   out.append(reinterpret_cast<const char*>(a.bytes.data()), a.bytes.size());
   return out;
 }
@@ -450,85 +699,115 @@ NpyArray read_npy(const std::string& path) { return parse_npy(read_file(path), p
 void write_npy(const std::string& path, const NpyArray& a) { write_file_atomic(path, serialize_npy(a)); }
 
 namespace {
-// Calls fn(member name, member bytes) for each member of the zip bytes `z`, in directory order, after checking
-// its CRC-32. Errors name `path` (and the member).
+// Calls fn(member name, "<path>:<name>", member bytes) for each member of the zip file `path`, in directory
+// order, after checking its CRC-32. Only the end records, the central directory and one member at a time are
+// read; with `keep` false the members are checked in chunks and fn gets an empty buffer (verify_zip_file).
+// Errors name `path` (and the member).
 template <class Fn>
-void for_each_zip_member(const std::string& z, const std::string& path, Fn&& fn) {
-  SF_THROW_IF(z.size() < 22, "{}: not an npz file (too short, {} bytes)", path, z.size());
+void for_each_zip_member(const std::string& path, bool keep, Fn&& fn) {
+  const ZipFileReader f(path);
+  const uint64_t size = f.size();
+  SF_THROW_IF(size < 22, "{}: not an npz file (too short, {} bytes)", path, size);
   // End of central directory: last 22..(22+65535) bytes.
-  size_t eocd = std::string::npos;
-  size_t lo = z.size() > 22 + 65535 ? z.size() - 22 - 65535 : 0;
-  for (size_t i = z.size() - 22 + 1; i-- > lo;)
-    if (rd32(z, i) == 0x06054b50) { eocd = i; break; }
-  SF_THROW_IF(eocd == std::string::npos, "{}: not an npz/zip file or truncated (no end-of-directory record)", path);
-  uint64_t entries = rd16(z, eocd + 10);
-  uint64_t cd_off = rd32(z, eocd + 16);
-  if ((entries == 0xffff || cd_off == 0xffffffffu) && eocd >= 20 && rd32(z, eocd - 20) == 0x07064b50) {
-    uint64_t e64 = rd64(z, eocd - 20 + 8);
-    SF_THROW_IF(!inside(z, e64, 56) || rd32(z, e64) != 0x06064b50, "{}: corrupt zip64 directory", path);
-    entries = rd64(z, e64 + 32);
-    cd_off = rd64(z, e64 + 48);
+  FileBytes tail;
+  tail.file_size = size;
+  tail.base = size > 22 + 65535 ? size - 22 - 65535 : 0;
+  tail.data = f.read(tail.base, size - tail.base);
+  uint64_t eocd = UINT64_MAX;
+  for (uint64_t i = size - 22 + 1; i-- > tail.base;)
+    if (tail.u32(i) == 0x06054b50) { eocd = i; break; }
+  SF_THROW_IF(eocd == UINT64_MAX, "{}: not an npz/zip file or truncated (no end-of-directory record)", path);
+  uint64_t entries = tail.u16(eocd + 10);
+  uint64_t cd_off = tail.u32(eocd + 16);
+  if ((entries == 0xffff || cd_off == 0xffffffffu) && eocd >= 20) {
+    const FileBytes locator{f.read(eocd - 20, 20), eocd - 20, size};
+    if (locator.u32(eocd - 20) == 0x07064b50) {
+      uint64_t e64 = locator.u64(eocd - 20 + 8);
+      SF_THROW_IF(!inside(size, e64, 56), "{}: corrupt zip64 directory", path);
+      const FileBytes rec{f.read(e64, 56), e64, size};
+      SF_THROW_IF(rec.u32(e64) != 0x06064b50, "{}: corrupt zip64 directory", path);
+      entries = rec.u64(e64 + 32);
+      cd_off = rec.u64(e64 + 48);
+    }
   }
-  size_t p = cd_off;
+  // The directory runs from cd_off towards the end records: everything from there to the end of the file is
+  // read (a few kB for a well-formed file).
+  const FileBytes cd{cd_off < size ? f.read(cd_off, size - cd_off) : std::string(), std::min(cd_off, size), size};
+  uint64_t p = cd_off;
   for (uint64_t e = 0; e < entries; ++e) {
-    SF_THROW_IF(!inside(z, p, 46) || rd32(z, p) != 0x02014b50, "{}: corrupt zip central directory (entry {})", path, e);
-    uint16_t method = rd16(z, p + 10);
-    uint32_t crc = rd32(z, p + 16);
-    uint64_t csize = rd32(z, p + 20), usize = rd32(z, p + 24);
-    uint16_t nlen = rd16(z, p + 28), xlen = rd16(z, p + 30), clen = rd16(z, p + 32);
-    uint64_t loff = rd32(z, p + 42);
-    SF_THROW_IF(p + 46 + nlen + xlen > z.size(), "{}: truncated zip directory", path);
-    std::string name = z.substr(p + 46, nlen);
-    for (size_t x = p + 46 + nlen; x + 4 <= p + 46 + nlen + xlen;) {  // zip64 extra field
-      uint16_t id = rd16(z, x), sz = rd16(z, x + 2);
+    SF_THROW_IF(!cd.has(p, 46) || cd.u32(p) != 0x02014b50, "{}: corrupt zip central directory (entry {})", path, e);
+    uint16_t method = cd.u16(p + 10);
+    uint32_t crc = cd.u32(p + 16);
+    uint64_t csize = cd.u32(p + 20), usize = cd.u32(p + 24);
+    uint16_t nlen = cd.u16(p + 28), xlen = cd.u16(p + 30), clen = cd.u16(p + 32);
+    uint64_t loff = cd.u32(p + 42);
+    SF_THROW_IF(!cd.has(p + 46, uint64_t(nlen) + xlen), "{}: truncated zip directory", path);
+    std::string name = cd.data.substr(size_t(p + 46 - cd.base), nlen);
+    for (uint64_t x = p + 46 + nlen; x + 4 <= p + 46 + nlen + xlen;) {  // zip64 extra field
+      uint16_t id = cd.u16(x), sz = cd.u16(x + 2);
       if (id == 0x0001) {
-        size_t q = x + 4;
-        if (usize == 0xffffffffu) { usize = rd64(z, q); q += 8; }
-        if (csize == 0xffffffffu) { csize = rd64(z, q); q += 8; }
-        if (loff == 0xffffffffu) { loff = rd64(z, q); q += 8; }
+        uint64_t q = x + 4;
+        if (usize == 0xffffffffu) { usize = cd.u64(q); q += 8; }
+        if (csize == 0xffffffffu) { csize = cd.u64(q); q += 8; }
+        if (loff == 0xffffffffu) { loff = cd.u64(q); q += 8; }
       }
       x += 4 + sz;
     }
     p += 46 + nlen + xlen + clen;
     std::string what = path + ":" + name;
-    SF_THROW_IF(!inside(z, loff, 30) || rd32(z, loff) != 0x04034b50, "{}: corrupt local header", what);
-    size_t data = loff + 30 + rd16(z, loff + 26) + rd16(z, loff + 28);
-    SF_THROW_IF(!inside(z, data, csize), "{}: truncated member ({} bytes needed, file ends)", what, csize);
-    std::string raw;
+    SF_THROW_IF(!inside(size, loff, 30), "{}: corrupt local header", what);
+    const FileBytes local{f.read(loff, 30), loff, size};
+    SF_THROW_IF(local.u32(loff) != 0x04034b50, "{}: corrupt local header", what);
+    const uint64_t data = loff + 30 + local.u16(loff + 26) + local.u16(loff + 28);
+    SF_THROW_IF(!inside(size, data, csize), "{}: truncated member ({} bytes needed, file ends)", what, csize);
+    std::vector<uint8_t> raw;
+    uint32_t got = 0;
     if (method == 0) {
-      raw = z.substr(data, csize);
+      if (keep) {
+        raw.resize(static_cast<size_t>(csize));
+        f.read_into(data, csize, raw.data());
+        got = crc32_of(static_cast<uint32_t>(crc32(0L, Z_NULL, 0)), raw.data(), raw.size());
+      } else {
+        std::vector<uint8_t> chunk(static_cast<size_t>(std::min<uint64_t>(csize, kChunk)));
+        got = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
+        for (uint64_t o = 0; o < csize; o += chunk.size()) {
+          const uint64_t n = std::min<uint64_t>(chunk.size(), csize - o);
+          f.read_into(data + o, n, chunk.data());
+          got = crc32_of(got, chunk.data(), n);
+        }
+      }
     } else if (method == 8) {
-      raw = inflate_raw(z, data, csize, usize, what);
+      // The size check comes first (inflate_member): a claim beyond deflate's ratio allocates nothing.
+      if (keep && usize <= 1032 * uint64_t(csize) + 1024 && usize < 0xffffffffu) raw.resize(static_cast<size_t>(usize));
+      got = inflate_member(f, data, csize, usize, keep ? raw.data() : nullptr, what);
     } else {
       SF_THROW("{}: unsupported zip compression method {}", what, method);
     }
-    uint32_t got = crc32(0L, reinterpret_cast<const Bytef*>(raw.data()), static_cast<uInt>(raw.size()));
     SF_THROW_IF(got != crc, "{}: CRC mismatch (corrupt file)", what);
     fn(name, what, raw);
   }
 }
 
-Npz parse_npz(const std::string& z, const std::string& path) {
+Npz parse_npz(const std::string& path) {
   Npz out;
-  for_each_zip_member(z, path, [&](const std::string& name, const std::string& what, const std::string& raw) {
+  for_each_zip_member(path, true, [&](const std::string& name, const std::string& what, std::vector<uint8_t>& raw) {
     std::string key = name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0 ? name.substr(0, name.size() - 4)
                                                                                        : name;
     // Pickled members (e.g. the joint-name dictionaries inside official SMPL-X files) are code, not data:
     // they are skipped, so the plain arrays beside them stay readable. Asking for one later reports it missing.
-    if (is_object_array(raw)) {
+    if (is_object_array(raw.data(), raw.size())) {
       log_debug(fmt::format("{}: skipping pickled object array", what));
       return;
     }
-    out[key] = parse_npy(raw, what);
+    out[key] = parse_npy_buffer(std::move(raw), what);
   });
   return out;
 }
 }  // namespace
 
 void verify_zip_file(const std::string& path) {
-  const std::string z = read_file(path);
   try {
-    for_each_zip_member(z, path, [](const std::string&, const std::string&, const std::string&) {});
+    for_each_zip_member(path, false, [](const std::string&, const std::string&, std::vector<uint8_t>&) {});
   } catch (const Error& e) {
     if (std::string(e.what()).find(path) != std::string::npos) throw;
     SF_THROW("{}: {}", path, e.what());
@@ -536,9 +815,8 @@ void verify_zip_file(const std::string& path) {
 }
 
 Npz read_npz(const std::string& path) {
-  const std::string z = read_file(path);
   try {
-    return parse_npz(z, path);
+    return parse_npz(path);
   } catch (const Error& e) {
     // The field readers' bounds errors do not know the file.
     if (std::string(e.what()).find(path) != std::string::npos) throw;
@@ -546,35 +824,135 @@ Npz read_npz(const std::string& path) {
   }
 }
 
-void write_npz(const std::string& path, const Npz& arrays, bool compress) {
-  std::string zip, cd;
-  uint16_t count = 0;
-  for (const auto& [key, arr] : arrays) {
-    std::string raw = serialize_npy(arr);
-    std::string body = compress ? deflate_raw(raw) : raw;
-    uint16_t method = compress ? 8 : 0;
-    SF_THROW_IF(raw.size() >= 0xffffffffu || zip.size() >= 0xffffffffu, "{}: member '{}' too large for npz writer",
-                path, key);
-    uint32_t crc = crc32(0L, reinterpret_cast<const Bytef*>(raw.data()), static_cast<uInt>(raw.size()));
-    std::string name = key + ".npy";
-    uint32_t off = uint32_t(zip.size());
-    // Local header; fixed timestamp 1980-01-01 00:00 for byte-identical output.
-    wr32(zip, 0x04034b50); wr16(zip, 20); wr16(zip, 0); wr16(zip, method); wr16(zip, 0); wr16(zip, 0x21);
-    wr32(zip, crc); wr32(zip, uint32_t(body.size())); wr32(zip, uint32_t(raw.size()));
-    wr16(zip, uint16_t(name.size())); wr16(zip, 0);
-    zip += name;
-    zip += body;
+NpzWriter::NpzWriter(const std::string& path, bool compress) : path_(path), compress_(compress) {}
+
+NpzWriter::Member& NpzWriter::new_member(const std::string& key, DType dtype, size_t itemsize,
+                                         std::vector<int64_t> shape) {
+  SF_CHECK(!committed_);
+  for (const auto& i : kNumeric) SF_CHECK(i.dtype != dtype || i.size == itemsize);
+  SF_CHECK(itemsize > 0 && (dtype != DType::kUnicode || itemsize % 4 == 0));
+  for (int64_t d : shape) SF_CHECK(d >= 0);
+  auto [it, added] = members_.try_emplace(key);
+  SF_THROW_IF(!added, "{}: npz member '{}' given twice", path_, key);
+  Member& m = it->second;
+  m.array.dtype = dtype;
+  m.array.itemsize = itemsize;
+  m.array.shape = std::move(shape);
+  return m;
+}
+
+void NpzWriter::add(const std::string& key, NpyArray a) {
+  SF_CHECK(int64_t(a.bytes.size()) == a.numel() * int64_t(a.itemsize));
+  Member& m = new_member(key, a.dtype, a.itemsize, a.shape);
+  m.array.bytes = std::move(a.bytes);
+  m.data = m.array.bytes.data();  // the map's node does not move
+}
+
+void NpzWriter::add_view(const std::string& key, DType dtype, size_t itemsize, std::vector<int64_t> shape,
+                         const void* data) {
+  Member& m = new_member(key, dtype, itemsize, std::move(shape));
+  SF_CHECK(data || m.array.numel() == 0);
+  m.data = static_cast<const uint8_t*>(data);
+}
+
+void NpzWriter::add_vector(const std::string& key, DType dtype, size_t itemsize, size_t values,
+                           std::vector<int64_t> shape, const void* data) {
+  NpyArray shaped;
+  shaped.shape = shape;
+  SF_THROW_IF(shaped.numel() != int64_t(values), "{}: '{}' of shape {} needs {} values, got {}", path_, key,
+              shaped.shape_str(), shaped.numel(), values);
+  new_member(key, dtype, itemsize, std::move(shape)).data = static_cast<const uint8_t*>(data);
+}
+void NpzWriter::add_view(const std::string& key, const std::vector<float>& v, std::vector<int64_t> shape) {
+  add_vector(key, DType::kFloat32, 4, v.size(), std::move(shape), v.data());
+}
+void NpzWriter::add_view(const std::string& key, const std::vector<double>& v, std::vector<int64_t> shape) {
+  add_vector(key, DType::kFloat64, 8, v.size(), std::move(shape), v.data());
+}
+void NpzWriter::add_view(const std::string& key, const std::vector<int32_t>& v, std::vector<int64_t> shape) {
+  add_vector(key, DType::kInt32, 4, v.size(), std::move(shape), v.data());
+}
+void NpzWriter::add_view(const std::string& key, const std::vector<int64_t>& v, std::vector<int64_t> shape) {
+  add_vector(key, DType::kInt64, 8, v.size(), std::move(shape), v.data());
+}
+
+void NpzWriter::add_rows(const std::string& key, DType dtype, size_t itemsize, std::vector<int64_t> shape,
+                         FillRows fill) {
+  SF_CHECK(fill);
+  new_member(key, dtype, itemsize, std::move(shape)).fill = std::move(fill);
+}
+
+void NpzWriter::commit() {
+  SF_CHECK(!committed_);
+  committed_ = true;
+  SF_THROW_IF(members_.size() > 0xffff, "{}: {} members, more than the npz writer's 65,535", path_, members_.size());
+  AtomicFileWriter file(path_);
+  std::string cd;
+  std::vector<uint8_t> rows;  // a fill function's chunk
+  for (const auto& [key, m] : members_) {
+    const NpyArray& a = m.array;
+    const std::string header = npy_header(a.dtype, a.itemsize, a.shape);
+    const uint64_t nbytes = uint64_t(a.numel()) * a.itemsize;
+    const uint64_t usize = header.size() + nbytes;
+    const uint64_t off = file.size();
+    SF_THROW_IF(usize >= 0xffffffffu || off >= 0xffffffffu, "{}: member '{}' too large for npz writer", path_, key);
+    const uint16_t method = compress_ ? 8 : 0;
+    const std::string name = key + ".npy";
+    // Local header; fixed timestamp 1980-01-01 00:00 for byte-identical output. The CRC and the compressed
+    // size are written once the data are (below).
+    std::string local;
+    wr32(local, 0x04034b50); wr16(local, 20); wr16(local, 0); wr16(local, method); wr16(local, 0); wr16(local, 0x21);
+    wr32(local, 0); wr32(local, 0); wr32(local, uint32_t(usize));
+    wr16(local, uint16_t(name.size())); wr16(local, 0);
+    local += name;
+    file.write(local.data(), local.size());
+
+    MemberWriter body(file, compress_);
+    body.put(header);
+    if (m.data) {
+      body.put(m.data, nbytes);
+    } else if (nbytes > 0) {
+      const int64_t n_rows = a.shape.empty() ? 1 : a.shape[0];
+      const uint64_t row_bytes = nbytes / uint64_t(n_rows);
+      const int64_t per_chunk = int64_t(std::max<uint64_t>(1, kChunk / row_bytes));
+      rows.resize(static_cast<size_t>(std::min<int64_t>(per_chunk, n_rows) * row_bytes));
+      for (int64_t r = 0; r < n_rows; r += per_chunk) {
+        const int64_t n = std::min(per_chunk, n_rows - r);
+        m.fill(r, n, rows.data());
+        body.put(rows.data(), uint64_t(n) * row_bytes);
+      }
+    }
+    body.finish();
+    SF_THROW_IF(body.written() >= 0xffffffffu || file.size() >= 0xffffffffu, "{}: member '{}' too large for npz writer",
+                path_, key);
+    const uint32_t crc = body.crc(), csize = uint32_t(body.written());
+    std::string sizes;
+    wr32(sizes, crc); wr32(sizes, csize); wr32(sizes, uint32_t(usize));
+    file.write_at(off + 14, sizes.data(), sizes.size());
+
     wr32(cd, 0x02014b50); wr16(cd, 20); wr16(cd, 20); wr16(cd, 0); wr16(cd, method); wr16(cd, 0); wr16(cd, 0x21);
-    wr32(cd, crc); wr32(cd, uint32_t(body.size())); wr32(cd, uint32_t(raw.size()));
-    wr16(cd, uint16_t(name.size())); wr16(cd, 0); wr16(cd, 0); wr16(cd, 0); wr16(cd, 0); wr32(cd, 0); wr32(cd, off);
+    wr32(cd, crc); wr32(cd, csize); wr32(cd, uint32_t(usize));
+    wr16(cd, uint16_t(name.size())); wr16(cd, 0); wr16(cd, 0); wr16(cd, 0); wr16(cd, 0); wr32(cd, 0);
+    wr32(cd, uint32_t(off));
     cd += name;
-    ++count;
   }
-  uint32_t cd_off = uint32_t(zip.size());
-  zip += cd;
-  wr32(zip, 0x06054b50); wr16(zip, 0); wr16(zip, 0); wr16(zip, count); wr16(zip, count);
-  wr32(zip, uint32_t(cd.size())); wr32(zip, cd_off); wr16(zip, 0);
-  write_file_atomic(path, zip);
+  const uint64_t cd_off = file.size();
+  SF_THROW_IF(cd_off + cd.size() >= 0xffffffffu, "{}: too large for npz writer ({} bytes)", path_, cd_off + cd.size());
+  const uint16_t count = uint16_t(members_.size());
+  std::string end = cd;
+  wr32(end, 0x06054b50); wr16(end, 0); wr16(end, 0); wr16(end, count); wr16(end, count);
+  wr32(end, uint32_t(cd.size())); wr32(end, uint32_t(cd_off)); wr16(end, 0);
+  file.write(end.data(), end.size());
+  file.commit();
+}
+
+void write_npz(const std::string& path, const Npz& arrays, bool compress) {
+  NpzWriter w(path, compress);
+  for (const auto& [key, a] : arrays) {
+    SF_CHECK(int64_t(a.bytes.size()) == a.numel() * int64_t(a.itemsize));
+    w.add_view(key, a.dtype, a.itemsize, a.shape, a.bytes.data());
+  }
+  w.commit();
 }
 
 const NpyArray& npz_get(const Npz& npz, const std::string& key, const std::string& file, const std::string& expected) {

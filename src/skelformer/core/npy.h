@@ -5,9 +5,14 @@
 // may be stored or deflate-compressed, with or without zip64 records (NumPy writes zip64 headers).
 // Writes: C order, little endian, npz stored or deflated, deterministic bytes (fixed timestamps, sorted keys).
 // Object arrays (pickles) are refused with an error: they are code, not data.
+//
+// Memory (docs/memory.md): read_npz reads a file member by member, each inflated straight into the buffer that
+// becomes the array's bytes; write_npz and NpzWriter deflate each member from the caller's data into the file
+// as they go. Neither holds the file, nor a second copy of an array, in memory.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -39,6 +44,13 @@ struct NpyArray {
   /// that is not finite or lies outside int64's range).
   std::vector<double> to_doubles() const;
   std::vector<int64_t> to_ints() const;
+  /// Numeric elements as float: the values of to_doubles() narrowed to float, without the double copy.
+  std::vector<float> to_floats() const;
+  /// Elements [first, first + count) (count -1: to the end) converted as to_doubles / to_floats / to_ints do,
+  /// into out[0, count): a caller converts a large array in chunks, or straight into its own buffer.
+  void copy_to(double* out, int64_t first = 0, int64_t count = -1) const;
+  void copy_to(float* out, int64_t first = 0, int64_t count = -1) const;
+  void copy_to(int64_t* out, int64_t first = 0, int64_t count = -1) const;
   /// String elements (kUnicode decoded to UTF-8; trailing NULs stripped). Throws for numeric arrays.
   std::vector<std::string> to_strings() const;
 
@@ -71,6 +83,51 @@ Npz read_npz(const std::string& path);
 void verify_zip_file(const std::string& path);
 /// Writes atomically; `compress` deflates each member.
 void write_npz(const std::string& path, const Npz& arrays, bool compress = true);
+
+/// Writes an npz without first copying its arrays: members are registered by key (as an array moved in, as a
+/// view of the caller's memory, or as a function that fills rows on demand), and commit() writes them in key
+/// order, deflating each one in chunks straight into a temporary file beside `path` that is renamed over it
+/// when complete (core/file_io.h AtomicFileWriter). The bytes are those write_npz writes for the same arrays.
+/// An error in commit() (including one thrown by a fill function) leaves `path` as it was and no temporary.
+class NpzWriter {
+ public:
+  /// Writes rows [first, first + count) of the member into `out` (count * row bytes), C order, little endian,
+  /// in the member's dtype. A row is one index of the first dimension; a 0-d array has one row.
+  using FillRows = std::function<void(int64_t first, int64_t count, uint8_t* out)>;
+
+  explicit NpzWriter(const std::string& path, bool compress = true);
+  /// The array itself (its bytes must hold numel * itemsize bytes).
+  void add(const std::string& key, NpyArray a);
+  /// numel(shape) * itemsize bytes at `data`, C order, little endian; read during commit(), so they must stay
+  /// valid until then.
+  void add_view(const std::string& key, DType dtype, size_t itemsize, std::vector<int64_t> shape, const void* data);
+  /// A view of `v` (float32 / float64 / int32 / int64), which must hold numel(shape) values (else Error) and stay
+  /// alive until commit().
+  void add_view(const std::string& key, const std::vector<float>& v, std::vector<int64_t> shape);
+  void add_view(const std::string& key, const std::vector<double>& v, std::vector<int64_t> shape);
+  void add_view(const std::string& key, const std::vector<int32_t>& v, std::vector<int64_t> shape);
+  void add_view(const std::string& key, const std::vector<int64_t>& v, std::vector<int64_t> shape);
+  template <class T>
+  void add_view(const std::string& key, std::vector<T>&& v, std::vector<int64_t> shape) = delete;  // would dangle
+  /// Bytes produced by `fill` during commit(), a few hundred kB at a time (e.g. converted to another dtype).
+  void add_rows(const std::string& key, DType dtype, size_t itemsize, std::vector<int64_t> shape, FillRows fill);
+  /// Writes the file. Call once.
+  void commit();
+
+ private:
+  struct Member {
+    NpyArray array;  // dtype, itemsize, shape; bytes only when the array was given by value
+    const uint8_t* data = nullptr;
+    FillRows fill;
+  };
+  Member& new_member(const std::string& key, DType dtype, size_t itemsize, std::vector<int64_t> shape);
+  void add_vector(const std::string& key, DType dtype, size_t itemsize, size_t values, std::vector<int64_t> shape,
+                  const void* data);
+  std::string path_;
+  bool compress_;
+  bool committed_ = false;
+  std::map<std::string, Member> members_;  // in key order, as write_npz writes an Npz
+};
 
 /// Looks up `key`; throws Error "<file>: missing array '<key>' (<expected>)" when absent.
 const NpyArray& npz_get(const Npz& npz, const std::string& key, const std::string& file,
