@@ -363,18 +363,30 @@ View read_csv_file(const std::string& path, const std::vector<std::string>& name
 // ---- npz ----------------------------------------------------------------------------------------------------
 
 MultiViewKeypoints2D read_npz_source(const std::string& path) {
-  const Npz npz = read_npz(path);
+  Npz npz = read_npz(path);
   const NpyArray& a = npz_get(npz, "keypoints2d", path, "[C, F, P, K, 3]");
   SF_THROW_IF(a.shape.size() != 5 || a.shape[4] != 3 || !a.is_numeric(), "{}: 'keypoints2d' has shape {}, expected [C, F, P, K, 3]",
               path, a.shape_str());
   MultiViewKeypoints2D kp;
+  const int64_t cameras = a.shape[0];
   kp.resize(a.shape[0], a.shape[1], a.shape[2], a.shape[3]);
-  const auto vals = a.to_doubles();
-  for (size_t i = 0; i < vals.size(); i += 3) set_kp(kp.data.data() + i, vals[i], vals[i + 1], vals[i + 2]);
+  {
+    // Converted as doubles (set_kp judges the score and the range before narrowing) a chunk at a time: no
+    // float64 copy of the whole array (docs/memory.md).
+    const int64_t n = a.numel(), chunk = 3 * 4096;
+    std::vector<double> vals(static_cast<size_t>(std::min(n, chunk)));
+    for (int64_t first = 0; first < n; first += chunk) {
+      const int64_t m = std::min(chunk, n - first);
+      a.copy_to(vals.data(), first, m);
+      for (int64_t i = 0; i < m; i += 3) set_kp(kp.data.data() + first + i, vals[i], vals[i + 1], vals[i + 2]);
+    }
+  }
+  // The file's copy is freed before the smaller arrays are converted (the key stays for the errors' lists).
+  std::vector<uint8_t>().swap(npz.at("keypoints2d").bytes);
   const NpyArray& names = npz_get(npz, "camera_names", path, "[C] strings");
   kp.camera_names = names.to_strings();
-  SF_THROW_IF(static_cast<int64_t>(kp.camera_names.size()) != a.shape[0], "{}: 'camera_names' has {} names for {} cameras",
-              path, kp.camera_names.size(), a.shape[0]);
+  SF_THROW_IF(static_cast<int64_t>(kp.camera_names.size()) != cameras, "{}: 'camera_names' has {} names for {} cameras",
+              path, kp.camera_names.size(), cameras);
   kp.layout = npz_get(npz, "layout", path, "string").to_strings().at(0);
   if (auto it = npz.find("fps"); it != npz.end()) kp.fps = it->second.to_doubles().at(0);
   if (auto it = npz.find("person_ids"); it != npz.end()) {
@@ -404,7 +416,8 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
     MultiViewKeypoints2D kp = read_npz_source(sources[0]);
     kp.validate(sources[0]);
     if (opt.fps > 0) kp.fps = opt.fps;
-    return kp.layout == out_name ? kp : convert_layout(kp, out_name);
+    if (kp.layout == out_name) return kp;  // moved; the conditional operator would copy it
+    return convert_layout(kp, out_name);
   }
   // Expand a folder of camera folders.
   std::vector<std::string> cams;
@@ -523,13 +536,13 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
 
 void write_keypoints2d_npz(const std::string& path, const MultiViewKeypoints2D& kp) {
   kp.validate(path);
-  Npz npz;
-  npz["keypoints2d"] = NpyArray::from_floats(kp.data, {kp.cameras(), kp.frames, kp.persons, kp.num_keypoints, 3});
-  npz["person_ids"] = NpyArray::from_int32s(kp.person_ids, {kp.cameras(), kp.frames, kp.persons});
-  npz["camera_names"] = NpyArray::from_strings(kp.camera_names);
-  npz["layout"] = NpyArray::scalar_string(kp.layout);
-  npz["fps"] = NpyArray::scalar_double(kp.fps);
-  write_npz(path, npz);
+  NpzWriter npz(path);  // the arrays are deflated from kp's own vectors, not copied first
+  npz.add_view("keypoints2d", kp.data, {kp.cameras(), kp.frames, kp.persons, kp.num_keypoints, 3});
+  npz.add_view("person_ids", kp.person_ids, {kp.cameras(), kp.frames, kp.persons});
+  npz.add("camera_names", NpyArray::from_strings(kp.camera_names));
+  npz.add("layout", NpyArray::scalar_string(kp.layout));
+  npz.add("fps", NpyArray::scalar_double(kp.fps));
+  npz.commit();
 }
 
 }  // namespace skelformer

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
 #include "skelformer/core/check.h"
+#include "skelformer/core/npy.h"
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
@@ -271,6 +273,64 @@ TEST_F(Keypoints2DIo, NpzRoundTripAndLayoutConversion) {
   const auto& h = get_layout("h36m17");
   EXPECT_FLOAT_EQ(back.at(1, 2, 0, h.index("right_ankle"))[0], 1.f);
   EXPECT_EQ(back.at(1, 2, 0, h.index("pelvis"))[2], 0.f);  // coco17 has no pelvis: missing
+}
+
+// A float64 file with more values than the reader converts at a time: the scores and coordinates are judged as
+// doubles (a tiny positive score keeps its point, a coordinate beyond float's range is missing), on both sides
+// of a chunk boundary, exactly as a reader converting the whole array to double first would.
+TEST_F(Keypoints2DIo, Float64NpzIsNarrowedAsDoublesAcrossChunks) {
+  const int64_t C = 4, F = 70, P = 1, K = 17, n = C * F * P * K;  // 4,760 keypoints, 14,280 values
+  std::vector<double> v(static_cast<size_t>(3 * n));
+  for (int64_t j = 0; j < n; ++j) {
+    v[3 * j] = double(j) + 0.1;
+    v[3 * j + 1] = -double(j) / 3;
+    v[3 * j + 2] = 0.5;
+  }
+  auto plant = [&](int64_t j, double x, double y, double s) { v[3 * j] = x, v[3 * j + 1] = y, v[3 * j + 2] = s; };
+  plant(4095, 1.5, 2.5, 1e-50);  // the last keypoint of the first 4,096
+  plant(4096, 1e300, 1, 0.9);
+  plant(4097, 3, 4, 7.0);
+  plant(n - 1, 0.1, 0.2, std::nan(""));
+  std::vector<int64_t> ids(static_cast<size_t>(C * F * P), 2);
+  const std::string p = (dir_ / "f64.npz").string();
+  {
+    NpzWriter w(p);
+    w.add_view("keypoints2d", v, {C, F, P, K, 3});
+    w.add_view("person_ids", ids, {C, F, P});
+    w.add("camera_names", NpyArray::from_strings({"a", "b", "c", "d"}));
+    w.add("layout", NpyArray::scalar_string("coco17"));
+    w.add("fps", NpyArray::scalar_double(25));
+    w.commit();
+  }
+  Keypoints2DReadOptions o;
+  o.layout = "coco17";
+  const MultiViewKeypoints2D kp = read_keypoints2d({p}, o);
+  ASSERT_EQ(kp.data.size(), v.size());
+  EXPECT_EQ(kp.fps, 25);
+  EXPECT_EQ(kp.person_ids.front(), 2);
+  for (int64_t j = 0; j < n; ++j) {
+    SCOPED_TRACE(j);
+    const float* d = kp.data.data() + 3 * j;
+    if (j == 4095) {  // positive as a double: kept, its score underflows to 0
+      EXPECT_EQ(d[0], 1.5f);
+      EXPECT_EQ(d[1], 2.5f);
+      EXPECT_EQ(d[2], 0.f);
+    } else if (j == 4096 || j == n - 1) {  // beyond float's range, or no score: missing
+      EXPECT_TRUE(std::isnan(d[0]) && std::isnan(d[1]));
+      EXPECT_EQ(d[2], 0.f);
+    } else if (j == 4097) {  // scores above 1 are 1
+      EXPECT_EQ(d[0], 3.f);
+      EXPECT_EQ(d[2], 1.f);
+    } else {
+      ASSERT_EQ(d[0], static_cast<float>(v[3 * j]));
+      ASSERT_EQ(d[1], static_cast<float>(v[3 * j + 1]));
+      ASSERT_EQ(d[2], 0.5f);
+    }
+  }
+  // The file's bytes as written: the writer stored the doubles themselves.
+  const NpyArray raw = read_npz(p).at("keypoints2d");
+  ASSERT_EQ(raw.bytes.size(), 8 * v.size());
+  EXPECT_EQ(std::memcmp(raw.bytes.data(), v.data(), raw.bytes.size()), 0);
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "skelformer/io/keypoints3d_io.h"
 
+#include <algorithm>
 #include <sstream>
 
 #include "skelformer/core/check.h"
@@ -8,23 +9,28 @@
 #include "skelformer/keypoints/layout.h"
 
 namespace skelformer {
+namespace {
+// Frees an array's bytes once converted; the key stays, so that errors still list what the file has.
+void drop_bytes(NpyArray& a) { std::vector<uint8_t>().swap(a.bytes); }
+}  // namespace
 
 void write_keypoints3d_npz(const std::string& path, const Keypoints3D& k) {
   k.validate(path);
-  Npz npz;
-  npz["keypoints"] = NpyArray::from_floats(k.keypoints, {k.frames, k.num_keypoints, 3});
-  npz["confidence"] = NpyArray::from_floats(k.confidence, {k.frames, k.num_keypoints});
-  npz["layout"] = NpyArray::scalar_string(k.layout);
-  npz["fps"] = NpyArray::scalar_double(k.fps);
-  if (!k.reprojection_error.empty())
-    npz["reprojection_error"] = NpyArray::from_floats(k.reprojection_error, {k.frames, k.num_keypoints});
-  if (!k.views_used.empty()) npz["views_used"] = NpyArray::from_int32s(k.views_used, {k.frames, k.num_keypoints});
-  if (!k.camera_names.empty()) npz["camera_names"] = NpyArray::from_strings(k.camera_names);
-  write_npz(path, npz);
+  NpzWriter npz(path);  // the arrays are deflated from k's own vectors, not copied first
+  npz.add_view("keypoints", k.keypoints, {k.frames, k.num_keypoints, 3});
+  npz.add_view("confidence", k.confidence, {k.frames, k.num_keypoints});
+  npz.add("layout", NpyArray::scalar_string(k.layout));
+  npz.add("fps", NpyArray::scalar_double(k.fps));
+  if (!k.reprojection_error.empty()) npz.add_view("reprojection_error", k.reprojection_error, {k.frames, k.num_keypoints});
+  if (!k.views_used.empty()) npz.add_view("views_used", k.views_used, {k.frames, k.num_keypoints});
+  if (!k.camera_names.empty()) npz.add("camera_names", NpyArray::from_strings(k.camera_names));
+  npz.commit();
 }
 
 Keypoints3D read_keypoints3d_npz(const std::string& path) {
-  const Npz npz = read_npz(path);
+  // Each array is narrowed straight into its vector (no float64 copy), and the file's copy of the large ones is
+  // dropped once converted (docs/memory.md).
+  Npz npz = read_npz(path);
   Keypoints3D k;
   const NpyArray& kp = npz_get(npz, "keypoints", path, "[F, K, 3] float, metres");
   SF_THROW_IF(kp.shape.size() != 3 || kp.shape[2] != 3 || !kp.is_numeric(),
@@ -33,12 +39,14 @@ Keypoints3D read_keypoints3d_npz(const std::string& path) {
   k.num_keypoints = kp.shape[1];
   SF_THROW_IF(k.frames < 1, "{}: 'keypoints' has shape {}: 0 frames, expected at least one frame", path,
               kp.shape_str());
-  for (double v : kp.to_doubles()) k.keypoints.push_back(static_cast<float>(v));
+  k.keypoints = kp.to_floats();
+  drop_bytes(npz.at("keypoints"));
   const NpyArray& cf = npz_get(npz, "confidence", path, "[F, K] float in [0, 1]");
   SF_THROW_IF(cf.shape != std::vector<int64_t>({k.frames, k.num_keypoints}) || !cf.is_numeric(),
               "{}: 'confidence' has shape {}, expected [{}, {}] numbers", path, cf.shape_str(), k.frames,
               k.num_keypoints);
-  for (double v : cf.to_doubles()) k.confidence.push_back(static_cast<float>(v));
+  k.confidence = cf.to_floats();
+  drop_bytes(npz.at("confidence"));
   const NpyArray& ly = npz_get(npz, "layout", path, "0-d string");
   SF_THROW_IF(!ly.is_string() || ly.numel() != 1, "{}: 'layout' must be one string", path);
   k.layout = ly.to_strings()[0];
@@ -56,11 +64,22 @@ Keypoints3D read_keypoints3d_npz(const std::string& path) {
   k.fps = fp.to_doubles()[0];
   if (auto it = npz.find("reprojection_error"); it != npz.end()) {
     SF_THROW_IF(!it->second.is_numeric(), "{}: 'reprojection_error' must be numeric", path);
-    for (double v : it->second.to_doubles()) k.reprojection_error.push_back(static_cast<float>(v));
+    k.reprojection_error = it->second.to_floats();
+    drop_bytes(it->second);
   }
   if (auto it = npz.find("views_used"); it != npz.end()) {
-    SF_THROW_IF(!it->second.is_numeric(), "{}: 'views_used' must be numeric", path);
-    for (int64_t v : it->second.to_ints()) k.views_used.push_back(static_cast<int32_t>(v));
+    const NpyArray& vu = it->second;
+    SF_THROW_IF(!vu.is_numeric(), "{}: 'views_used' must be numeric", path);
+    // Through int64 a chunk at a time (to_ints' checks), narrowed as before.
+    const int64_t n = vu.numel(), chunk = 4096;
+    k.views_used.resize(static_cast<size_t>(n));
+    std::vector<int64_t> ints(static_cast<size_t>(std::min(n, chunk)));
+    for (int64_t first = 0; first < n; first += chunk) {
+      const int64_t m = std::min(chunk, n - first);
+      vu.copy_to(ints.data(), first, m);
+      for (int64_t i = 0; i < m; ++i) k.views_used[static_cast<size_t>(first + i)] = static_cast<int32_t>(ints[i]);
+    }
+    drop_bytes(it->second);
   }
   if (auto it = npz.find("camera_names"); it != npz.end()) {
     SF_THROW_IF(!it->second.is_string(), "{}: 'camera_names' must be strings", path);

@@ -114,5 +114,48 @@ TEST(Keypoints3DIo, ZeroFramesAndKeypointsNotMatchingTheLayoutAreRefused) {
   fs::remove(p);
 }
 
+// A float64/int64 file (as NumPy writes by default) larger than the readers' chunks: every value is the double
+// narrowed to float, every views_used the int64 narrowed.
+TEST(Keypoints3DIo, Float64AndInt64ArraysAreNarrowedExactly) {
+  const fs::path dir = fs::temp_directory_path() / ("sf_kp3d_f64_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const int64_t F = 700, K = 17;  // 11,900 views_used values: three of the reader's chunks
+  std::vector<double> kp(static_cast<size_t>(F * K * 3)), conf(static_cast<size_t>(F * K)), err(conf.size());
+  std::vector<int64_t> views(conf.size());
+  for (size_t i = 0; i < kp.size(); ++i) kp[i] = std::sin(double(i)) * 1.2345678901234;
+  for (size_t i = 0; i < conf.size(); ++i) {
+    conf[i] = double(i % 10) / 9;
+    err[i] = 1.0 / double(i + 1);
+    views[i] = int64_t(i % 16);
+  }
+  const std::string p = (dir / "f64.npz").string();
+  {
+    NpzWriter w(p);
+    w.add_view("keypoints", kp, {F, K, 3});
+    w.add_view("confidence", conf, {F, K});
+    w.add_view("reprojection_error", err, {F, K});
+    w.add_view("views_used", views, {F, K});
+    w.add("layout", NpyArray::scalar_string("coco17"));
+    w.add("fps", NpyArray::scalar_double(50));
+    w.commit();
+  }
+  const Keypoints3D k = read_keypoints3d_npz(p);
+  ASSERT_EQ(k.keypoints.size(), kp.size());
+  ASSERT_EQ(k.views_used.size(), views.size());
+  for (size_t i = 0; i < kp.size(); ++i) ASSERT_EQ(k.keypoints[i], static_cast<float>(kp[i])) << i;
+  for (size_t i = 0; i < conf.size(); ++i) {
+    ASSERT_EQ(k.confidence[i], static_cast<float>(conf[i])) << i;
+    ASSERT_EQ(k.reprojection_error[i], static_cast<float>(err[i])) << i;
+    ASSERT_EQ(k.views_used[i], int32_t(views[i])) << i;
+  }
+  // Written back as float32 from the vectors themselves, and read again unchanged.
+  write_keypoints3d_npz(p, k);
+  const Keypoints3D b = read_keypoints3d_npz(p);
+  EXPECT_TRUE(b.keypoints == k.keypoints);
+  EXPECT_TRUE(b.views_used == k.views_used);
+  EXPECT_EQ(read_npz(p).at("keypoints").dtype, DType::kFloat32);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace skelformer
