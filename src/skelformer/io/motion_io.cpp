@@ -2,6 +2,9 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cstring>
+
 #include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/npy.h"
@@ -18,18 +21,44 @@ at::Tensor poses_to_smplh(const at::Tensor& poses, const std::string& what) {
   return convert_poses(poses.to(torch::kDouble), pose_family_of_width(W), BodyFamily::kSMPLH).contiguous();
 }
 
+namespace {
+// check_shape's NaN/Inf test, a block of frames at a time: at::isfinite over a whole [F, 156] float64 array makes
+// temporaries as large as the array (12 MB at 10,000 frames), in write_amass_npz too, which otherwise streams.
+void check_finite_frames(const at::Tensor& t, const char* name, const std::string& what) {
+  if (!t.is_floating_point() || t.numel() == 0) return;
+  const int64_t F = t.size(0), step = 1024;
+  for (int64_t s = 0; s < F; s += step)
+    SF_THROW_IF(!torch::isfinite(t.slice(0, s, std::min(F, s + step))).all().item<bool>(), "{}: {} contains NaN or Inf",
+                what, name);
+}
+}  // namespace
+
 void MotionSequence::validate(const std::string& what) const {
   SF_THROW_IF(!poses.defined(), "{}: no poses", what);
-  check_shape(poses, {"F", 156}, "poses", what, true);
+  check_shape(poses, {"F", 156}, "poses", what);
+  check_finite_frames(poses, "poses", what);
   const int64_t F = poses.size(0);
-  if (poses_as_stored.defined()) check_shape(poses_as_stored, {Dim("F", F), "3J"}, "poses", what, true);
+  if (poses_as_stored.defined()) {
+    check_shape(poses_as_stored, {Dim("F", F), "3J"}, "poses", what);
+    check_finite_frames(poses_as_stored, "poses", what);
+  }
   SF_THROW_IF(!trans.defined(), "{}: no trans", what);
-  check_shape(trans, {Dim("F", F), 3}, "trans", what, true);
+  check_shape(trans, {Dim("F", F), 3}, "trans", what);
+  check_finite_frames(trans, "trans", what);
   SF_THROW_IF(!betas.defined(), "{}: no betas", what);
   check_shape(betas, {"S"}, "betas", what, true);
-  if (betas_per_frame.defined()) check_shape(betas_per_frame, {Dim("F", F), Dim("S", betas.size(0))}, "betas_per_frame", what, true);
-  if (joints.defined()) check_shape(joints, {Dim("F", F), "J", 3}, "joints", what, true);
-  if (vertices.defined()) check_shape(vertices, {Dim("F", F), "V", 3}, "vertices", what, true);
+  if (betas_per_frame.defined()) {
+    check_shape(betas_per_frame, {Dim("F", F), Dim("S", betas.size(0))}, "betas_per_frame", what);
+    check_finite_frames(betas_per_frame, "betas_per_frame", what);
+  }
+  if (joints.defined()) {
+    check_shape(joints, {Dim("F", F), "J", 3}, "joints", what);
+    check_finite_frames(joints, "joints", what);
+  }
+  if (vertices.defined()) {
+    check_shape(vertices, {Dim("F", F), "V", 3}, "vertices", what);
+    check_finite_frames(vertices, "vertices", what);
+  }
   if (keypoint_error.defined()) {
     check_shape(keypoint_error, {Dim("F", F)}, "keypoint_error", what, false);
     SF_THROW_IF(!torch::isnan(keypoint_error).logical_or(torch::isfinite(keypoint_error).logical_and(keypoint_error >= 0))
@@ -119,28 +148,41 @@ MotionSequence read_amass_npz(const std::string& path) {
   return m;
 }
 
+namespace {
+// Registers `t` as member `key` of dtype `dtype` (float32 or float64): its rows are converted (and copied off a
+// GPU) a chunk at a time while the file is written, so no converted copy of the whole tensor is ever made. A
+// slice (a non-contiguous view) is made contiguous a chunk at a time too.
+void add_tensor(NpzWriter& w, const std::string& key, const at::Tensor& t, at::ScalarType dtype) {
+  SF_CHECK(dtype == at::kFloat || dtype == at::kDouble);
+  const at::Tensor src = t.dim() == 0 ? t.detach().reshape({1}) : t.detach();
+  w.add_rows(key, dtype == at::kDouble ? DType::kFloat64 : DType::kFloat32, dtype == at::kDouble ? 8 : 4,
+             std::vector<int64_t>(t.sizes().begin(), t.sizes().end()),
+             [src, dtype](int64_t first, int64_t count, uint8_t* out) {
+               const at::Tensor rows = src.slice(0, first, first + count).to(at::kCPU, dtype).contiguous();
+               std::memcpy(out, rows.data_ptr(), rows.nbytes());
+             });
+}
+}  // namespace
+
 void write_amass_npz(const std::string& path, const MotionSequence& m) {
   m.validate(path);
-  Npz npz;
-  auto poses = m.poses.to(torch::kDouble).cpu().contiguous();
+  NpzWriter npz(path);
   if (m.has_finger_poses) {
-    npz["poses"] = tensor_to_npy(poses);
+    add_tensor(npz, "poses", m.poses, torch::kDouble);
   } else {
     // No finger capture: the split layout without pose_hand, which reads back with has_finger_poses = false.
-    npz["root_orient"] = tensor_to_npy(poses.slice(1, 0, 3).contiguous());
-    npz["pose_body"] = tensor_to_npy(poses.slice(1, 3, 66).contiguous());
+    add_tensor(npz, "root_orient", m.poses.slice(1, 0, 3), torch::kDouble);
+    add_tensor(npz, "pose_body", m.poses.slice(1, 3, 66), torch::kDouble);
   }
-  npz["trans"] = tensor_to_npy(m.trans.to(torch::kDouble).cpu().contiguous());
-  if (m.betas.numel() > 0) npz["betas"] = tensor_to_npy(m.betas.to(torch::kDouble).cpu().contiguous());
-  npz["mocap_framerate"] = NpyArray::scalar_double(m.fps);
-  npz["gender"] = NpyArray::scalar_string(m.gender);
-  if (m.betas_per_frame.defined())
-    npz["betas_per_frame"] = tensor_to_npy(m.betas_per_frame.to(torch::kFloat).cpu().contiguous());
-  if (m.joints.defined()) npz["joints"] = tensor_to_npy(m.joints.to(torch::kFloat).cpu().contiguous());
-  if (m.vertices.defined()) npz["vertices"] = tensor_to_npy(m.vertices.to(torch::kFloat).cpu().contiguous());
-  if (m.keypoint_error.defined())
-    npz["keypoint_error"] = tensor_to_npy(m.keypoint_error.to(torch::kFloat).cpu().contiguous());
-  write_npz(path, npz);
+  add_tensor(npz, "trans", m.trans, torch::kDouble);
+  if (m.betas.numel() > 0) add_tensor(npz, "betas", m.betas, torch::kDouble);
+  npz.add("mocap_framerate", NpyArray::scalar_double(m.fps));
+  npz.add("gender", NpyArray::scalar_string(m.gender));
+  if (m.betas_per_frame.defined()) add_tensor(npz, "betas_per_frame", m.betas_per_frame, torch::kFloat);
+  if (m.joints.defined()) add_tensor(npz, "joints", m.joints, torch::kFloat);
+  if (m.vertices.defined()) add_tensor(npz, "vertices", m.vertices, torch::kFloat);
+  if (m.keypoint_error.defined()) add_tensor(npz, "keypoint_error", m.keypoint_error, torch::kFloat);
+  npz.commit();
 }
 
 }  // namespace skelformer

@@ -5,8 +5,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 
 #include "skelformer/core/check.h"
+#include "skelformer/core/file_io.h"
 #include "skelformer/core/npy.h"
 #include "skelformer/core/tensor_npy.h"
 
@@ -149,6 +151,73 @@ TEST(MotionIo, ReadsSplitSmplxFilesAndReportsMissingArrays) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("0 frames"), std::string::npos) << e.what();
+  }
+}
+
+// write_amass_npz converts and slices its tensors a chunk at a time while writing; the file must be the one
+// written from whole converted copies (the arrays through write_npz), with and without finger poses, from float
+// tensors and from non-contiguous ones, for more frames than one chunk holds.
+TEST(MotionIo, ChunkedWritingGivesTheBytesOfWholeArrays) {
+  for (bool fingers : {true, false}) {
+    SCOPED_TRACE(fingers);
+    const int64_t F = 700;  // 700 x 156 float64 poses: 874 kB, several chunks
+    MotionSequence m;
+    m.poses = torch::randn({F, 156}, torch::kFloat);  // float: converted to float64 on writing
+    m.trans = torch::randn({3, F}, torch::kDouble).t();  // a transposed view: not contiguous
+    m.betas = torch::randn({16}, torch::kFloat);
+    m.betas_per_frame = torch::randn({F, 16}, torch::kDouble);  // written as float32
+    m.joints = torch::randn({F, 52, 3});
+    m.keypoint_error = torch::rand({F});
+    m.fps = 59.94;
+    m.gender = "female";
+    m.has_finger_poses = fingers;
+    const auto path = tmp("chunked.npz"), ref = tmp("whole.npz");
+    write_amass_npz(path, m);
+
+    Npz npz;
+    const at::Tensor poses = m.poses.to(torch::kDouble).contiguous();
+    if (fingers) {
+      npz["poses"] = tensor_to_npy(poses);
+    } else {
+      npz["root_orient"] = tensor_to_npy(poses.slice(1, 0, 3).contiguous());
+      npz["pose_body"] = tensor_to_npy(poses.slice(1, 3, 66).contiguous());
+    }
+    npz["trans"] = tensor_to_npy(m.trans.contiguous());
+    npz["betas"] = tensor_to_npy(m.betas.to(torch::kDouble));
+    npz["mocap_framerate"] = NpyArray::scalar_double(m.fps);
+    npz["gender"] = NpyArray::scalar_string(m.gender);
+    npz["betas_per_frame"] = tensor_to_npy(m.betas_per_frame.to(torch::kFloat));
+    npz["joints"] = tensor_to_npy(m.joints);
+    npz["keypoint_error"] = tensor_to_npy(m.keypoint_error);
+    write_npz(ref, npz);
+    EXPECT_TRUE(read_file(path) == read_file(ref)) << "write_amass_npz differs from the arrays written whole";
+    const MotionSequence back = read_amass_npz(path);
+    EXPECT_EQ(back.has_finger_poses, fingers);
+    EXPECT_TRUE(torch::equal(back.trans, m.trans));
+  }
+}
+
+// The finiteness checks run a block of frames at a time: a NaN in a late block is still found, and nothing is
+// written.
+TEST(MotionIo, ANanLateInALongSequenceIsRefusedAndNothingIsWritten) {
+  for (const char* bad : {"poses", "trans", "joints"}) {
+    SCOPED_TRACE(bad);
+    MotionSequence m;
+    m.poses = torch::zeros({3000, 156}, torch::kDouble);
+    m.trans = torch::zeros({3000, 3}, torch::kDouble);
+    m.betas = torch::zeros({16}, torch::kDouble);
+    m.joints = torch::zeros({3000, 52, 3});
+    at::Tensor t = std::string(bad) == "poses" ? m.poses : std::string(bad) == "trans" ? m.trans : m.joints;
+    t.select(0, 2999).view({-1})[1] = std::numeric_limits<double>::infinity();
+    const auto path = tmp("nan.npz");
+    std::filesystem::remove(path);
+    try {
+      write_amass_npz(path, m);
+      FAIL() << "expected an error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(bad) + " contains NaN or Inf"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(path));
   }
 }
 
