@@ -403,6 +403,7 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
       k3 = std::move(tr.persons[0]);
     }
     k3.fps = kp2.fps;
+    kp2 = MultiViewKeypoints2D();  // not needed past here: a long capture need not hold it through the solve
     stage_at(1).ran = true;
     stage_at(1).seconds = since(t0);
   } else {
@@ -422,7 +423,9 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
                                                  : std::string("not estimated")));
   sum.filtered = opt.filter;
   sum.filter = filter_description(opt);
-  const Keypoints3D k3f = opt.filter ? filter_keypoints3d(k3, opt.keypoint_filter) : k3;
+  std::optional<Keypoints3D> filtered;  // no copy of k3 when nothing is filtered
+  if (opt.filter) filtered = filter_keypoints3d(k3, opt.keypoint_filter);
+  const Keypoints3D& k3f = filtered ? *filtered : k3;
   if (from <= CaptureStage::kTriangulate) {
     const auto t0 = Clock::now();
     const std::string up = format_direction(sum.scene.up);
