@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #if SKELFORMER_HAVE_YAML_CPP
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 #endif
 #include <toml++/toml.h>
@@ -146,6 +147,61 @@ Camera json_camera(const nlohmann::json& j, const std::string& default_name, con
 
 // ---- OpenCV FileStorage -----------------------------------------------------------------------------------
 
+#if SKELFORMER_HAVE_YAML_CPP
+// Records whether each YAML document's top-level node is a map (or empty), from yaml-cpp's parse events.
+class TopLevelMaps : public YAML::EventHandler {
+ public:
+  bool all_maps = true;
+  void OnDocumentStart(const YAML::Mark&) override { depth_ = 0; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override { top_level_is_not_a_map(); }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {
+    top_level_is_not_a_map();
+  }
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    top_level_is_not_a_map();
+    ++depth_;
+  }
+  void OnSequenceEnd() override { --depth_; }
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    ++depth_;
+  }
+  void OnMapEnd() override { --depth_; }
+
+ private:
+  void top_level_is_not_a_map() {
+    if (depth_ == 0) all_maps = false;
+  }
+  int depth_ = 0;
+};
+
+// Parses `yaml` (the file without its directive line) with yaml-cpp, one document at a time, and throws Error
+// unless it is well-formed YAML whose documents are maps. yaml-cpp 0.7 does not always advance: a document that
+// starts with a stray ',' is returned as an empty document again and again (YAML::LoadAll never ends). A stream
+// holds at most one document more than its lines that start with '---' or '...', so more is that loop.
+void check_yaml_maps(const std::string& yaml, const std::string& path) {
+  size_t max_documents = 1;
+  for (size_t at = 0; at < yaml.size();) {
+    if (yaml.compare(at, 3, "---") == 0 || yaml.compare(at, 3, "...") == 0) ++max_documents;
+    const size_t eol = yaml.find('\n', at);
+    if (eol == std::string::npos) break;
+    at = eol + 1;
+  }
+  std::istringstream in(yaml);
+  TopLevelMaps maps;
+  try {
+    YAML::Parser parser(in);
+    for (size_t documents = 0; parser.HandleNextDocument(maps);)
+      SF_THROW_IF(++documents > max_documents, "{}: malformed YAML: the parser cannot get past a token at the top "
+                  "level (e.g. a stray ',' outside a [ ] or {{ }} list)", path);
+  } catch (const YAML::Exception& e) {
+    SF_THROW("{}: malformed YAML at line {}, column {}: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg);
+  }
+  SF_THROW_IF(!maps.all_maps, "{}: the YAML document is not a map of named fields", path);
+}
+#endif
+
 cv::FileStorage open_storage(const std::string& path) {
   SF_THROW_IF(!path_exists(path), "{}: file not found", path);
   // YAML and XML are text: no C0 control character but tab, LF and CR. OpenCV's YAML reader loops forever on
@@ -174,13 +230,7 @@ cv::FileStorage open_storage(const std::string& path) {
       SF_THROW_IF(!known, "{}: line 1 is '{}', expected the YAML directive '%YAML:1.0'", path, directive.substr(0, 40));
       yaml.erase(0, eol);
     }
-    try {
-      // The top level of a FileStorage is a map of named fields.
-      for (const YAML::Node& doc : YAML::LoadAll(yaml))
-        SF_THROW_IF(!doc.IsMap() && !doc.IsNull(), "{}: the YAML document is not a map of named fields", path);
-    } catch (const YAML::Exception& e) {
-      SF_THROW("{}: malformed YAML at line {}, column {}: {}", path, e.mark.line + 1, e.mark.column + 1, e.msg);
-    }
+    check_yaml_maps(yaml, path);  // the top level of a FileStorage is a map of named fields
   }
 #endif
   try {
