@@ -48,8 +48,13 @@ int64_t write_openpose_json_folders(const MultiViewKeypoints2D& kp, const std::s
   for (int64_t c = 0; c < kp.cameras(); ++c) {
     const std::string& cam = kp.camera_names[c];
     SF_THROW_IF(cam.empty(), "write_openpose_json_folders: camera {} has no name", c);
-    std::filesystem::path dir = std::filesystem::path(out_dir) / (cam + "_json");
+    // The folder is written as <camera>_json.partial and renamed when complete, so a run that stops part-way
+    // leaves a folder that says so, never a <camera>_json that lacks frames (docs/reliability.md).
+    const std::filesystem::path final_dir = std::filesystem::path(out_dir) / (cam + "_json");
+    const std::filesystem::path dir = std::filesystem::path(out_dir) / (cam + "_json.partial");
     std::error_code ec;
+    std::filesystem::remove_all(dir, ec);  // an earlier run's leftover
+    SF_THROW_IF(ec, "{}: cannot remove the leftover folder of an earlier run ({})", dir.string(), ec.message());
     std::filesystem::create_directories(dir, ec);
     SF_THROW_IF(ec, "{}: cannot create directory ({})", dir.string(), ec.message());
     for (int64_t f = 0; f < kp.frames; ++f) {
@@ -72,6 +77,10 @@ int64_t write_openpose_json_folders(const MultiViewKeypoints2D& kp, const std::s
       write_file_atomic((dir / name).string(), doc.dump());
       ++written;
     }
+    std::filesystem::remove_all(final_dir, ec);  // the folder of an earlier run, replaced as a whole
+    SF_THROW_IF(ec, "{}: cannot replace the folder ({})", final_dir.string(), ec.message());
+    std::filesystem::rename(dir, final_dir, ec);
+    SF_THROW_IF(ec, "{}: cannot rename to {} ({})", dir.string(), final_dir.string(), ec.message());
   }
   return written;
 }

@@ -17,7 +17,9 @@
 
 namespace skelformer {
 
-/// Writes every camera's folder under `out_dir` (created if needed); files are written atomically.
+/// Writes every camera's folder under `out_dir` (created if needed). Each folder is written as
+/// <camera>_json.partial and renamed to <camera>_json when all its frames are written (replacing the folder of an
+/// earlier run), so an interrupted run never leaves a <camera>_json that lacks frames.
 /// Returns the number of files written.
 int64_t write_openpose_json_folders(const MultiViewKeypoints2D& kp, const std::string& out_dir);
 

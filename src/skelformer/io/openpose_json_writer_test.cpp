@@ -60,6 +60,24 @@ TEST(OpenPoseJsonWriter, FoldersFilesAndValues) {
   fs::remove_all(d);
 }
 
+TEST(OpenPoseJsonWriter, ARerunReplacesTheFoldersAsAWholeAndSweepsALeftoverPartial) {
+  fs::path d = fs::temp_directory_path() / ("sf_openpose_rerun_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d / "cam01_json");
+  fs::create_directories(d / "cam02_json.partial");
+  write_file_atomic((d / "cam01_json" / "cam01_000000000099_keypoints.json").string(), "{}");  // an older, longer run
+  write_file_atomic((d / "cam02_json.partial" / "stale.json").string(), "{}");                // an interrupted one
+  EXPECT_EQ(write_openpose_json_folders(sample(), d.string()), 6);
+  for (const char* cam : {"cam01", "cam02"}) {
+    EXPECT_FALSE(fs::exists(d / (std::string(cam) + "_json.partial"))) << cam;
+    int files = 0;
+    for (const auto& e : fs::directory_iterator(d / (std::string(cam) + "_json"))) files += e.is_regular_file();
+    EXPECT_EQ(files, 3) << cam;  // this run's frames only
+  }
+  EXPECT_FALSE(fs::exists(d / "cam01_json" / "cam01_000000000099_keypoints.json"));
+  fs::remove_all(d);
+}
+
 TEST(OpenPoseJsonWriter, Npz) {
   fs::path p = fs::temp_directory_path() / ("sf_kp2d_" + std::to_string(::getpid()) + ".npz");
   auto kp = sample();
