@@ -213,7 +213,7 @@ put("tfjs_model", "two_layers.bin", json.dumps(model).encode() + b"\n#shard grou
 if len(sys.argv) > 2:
     d = os.path.join(CORPUS, "ik_weights")
     os.makedirs(d, exist_ok=True)
-    shutil.copyfile(sys.argv[2], os.path.join(d, "tiny_config.pt"))
+    shutil.copyfile(sys.argv[2], os.path.join(d, "tiny_config.npz"))
 
 for t in sorted(os.listdir(CORPUS)):
     p = os.path.join(CORPUS, t)

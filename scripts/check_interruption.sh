@@ -15,7 +15,7 @@
 # train (the tiny preset on two AIST++ clips, a checkpoint every iteration): a reference run, then two runs killed
 # just after a random checkpoint in the first and in the second half of the training (SIGKILL, SIGINT), each
 # followed by `--resume`; what a kill leaves must be a whole checkpoint or none,
-# and the resumed run's last.pt, best.pt and state.json must equal the reference's byte for byte (last.optim.pt is
+# and the resumed run's last.npz, best.npz and state.json must equal the reference's byte for byte (last.optim.pt is
 # only checked to exist: LibTorch keys the optimiser state by parameter addresses, so its bytes differ per run).
 #
 # The delays come from a seed (printed; SKELFORMER_INTERRUPT_SEED=N repeats a run's kill times, the stages they hit
@@ -225,18 +225,18 @@ if [ -f "$clip1" ] && [ -f "$clip2" ]; then
     delay=$(random_delay 0 80)
     run_killed "$sig" "$delay" "[ \$(iteration_of '$out/state.json') -ge ${marks[$q]} ]" "$tmp/tkill$q.log" \
       "${train[@]}" --out "$out"
-    # A checkpoint is whole or absent: last.pt, last.optim.pt and state.json together, or a committed set still
+    # A checkpoint is whole or absent: last.npz, last.optim.pt and state.json together, or a committed set still
     # in checkpoint.commit/ (the next start finishes moving it), never one file without the others.
     state=none
-    if [ -f "$out/state.json" ] || [ -f "$out/last.pt" ] || [ -f "$out/last.optim.pt" ]; then
-      for f in last.pt last.optim.pt state.json; do
+    if [ -f "$out/state.json" ] || [ -f "$out/last.npz" ] || [ -f "$out/last.optim.pt" ]; then
+      for f in last.npz last.optim.pt state.json; do
         [ -f "$out/$f" ] || [ -f "$out/checkpoint.commit/$f" ] || fail "SIG$sig at $delay ms left a checkpoint without $f"
       done
       state="iteration $(grep -o '"iteration": [0-9]*' "$out/state.json" | grep -o '[0-9]*$')"
     fi
     for e in $(cd "$out" 2>/dev/null && ls -A); do
       case "$e" in
-        last.pt|last.optim.pt|state.json|best.pt|checkpoint.next|checkpoint.commit|*.tmp.[0-9]*) ;;
+        last.npz|last.optim.pt|state.json|best.npz|checkpoint.next|checkpoint.commit|*.tmp.[0-9]*) ;;
         *) fail "SIG$sig at $delay ms left an unexpected $e" ;;
       esac
     done
@@ -244,11 +244,11 @@ if [ -f "$clip1" ] && [ -f "$clip2" ]; then
     resumed=$(grep -o 'resuming .* at iteration [0-9]*' "$tmp/tresume$q.log" | grep -o '[0-9]*$' || echo "- (started afresh)")
     echo "SIG$sig $delay ms after checkpoint ${marks[$q]}: $([ $killed = 1 ] && echo killed || echo 'had finished'); checkpoint left: $state;" \
          "--resume from iteration $resumed"
-    for f in last.pt best.pt state.json; do
+    for f in last.npz best.npz state.json; do
       cmp -s "$out/$f" "$tmp/tref/$f" || fail "after --resume $f differs from the uninterrupted run's"
     done
     [ -s "$out/last.optim.pt" ] || fail "after --resume last.optim.pt is missing"
-    [ "$(cd "$out" && ls -A | sort | tr '\n' ' ')" = "best.pt last.optim.pt last.pt state.json " ] ||
+    [ "$(cd "$out" && ls -A | sort | tr '\n' ' ')" = "best.npz last.optim.pt last.npz state.json " ] ||
       fail "after --resume $out holds $(cd "$out" && ls -A | tr '\n' ' ')"
   done
   echo "ok: train, 2 interrupted runs, each resumed to the uninterrupted run's checkpoint"

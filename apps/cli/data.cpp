@@ -240,6 +240,20 @@ int run_refit(const DataArgs& a) {
   return 0;
 }
 
+// Converts a weights file of format 1 (a LibTorch archive) into format 2 (npz): ik/weights.h.
+int run_upgrade_weights(const DataArgs& a) {
+  SF_THROW_IF(a.inputs.size() != 1, "upgrade-weights: give one weights file, got {}", a.inputs.size());
+  const std::string& in = a.inputs[0];
+  SF_THROW_IF(!is_libtorch_archive(in), "upgrade-weights: {} is not a LibTorch archive (format 1); a format-2 file "
+              "needs no conversion", in);
+  LoadedWeights w = load_legacy_skelformer_weights(in);
+  save_skelformer_weights(a.out, w.model, w.meta);
+  (void)load_skelformer_weights(a.out);  // the file reads back
+  log_info(fmt::format("upgrade-weights: {} ({} parameters, layout {}) -> {}", in, w.model->num_parameters(),
+                       w.meta.layout, a.out));
+  return 0;
+}
+
 int run_data(const std::vector<std::string>& args) {
   CLI::App app{"Motion data tools"};
   app.require_subcommand(1);
@@ -276,7 +290,13 @@ int run_data(const std::vector<std::string>& args) {
   prior->add_option("--iterations", a.gmm.iterations, "EM iterations at most")->capture_default_str();
   prior->add_option("--samples", a.samples, "training poses drawn (by source weight)")->capture_default_str();
   prior->add_option("--seed", a.gmm.seed, "random seed")->capture_default_str();
+  auto* upgrade = app.add_subcommand(
+      "upgrade-weights", "convert IK weights of format 1 (a LibTorch archive, before 2026-12-18) into an npz "
+                         "(format 2); LibTorch's reader trusts the file: convert only files you made");
+  upgrade->add_option("inputs", a.inputs, "the format-1 weights file")->required()->expected(1);
+  upgrade->add_option("--out", a.out, "output weights file (.npz)")->required();
   if (int rc = parse_args(app, args); rc >= 0) return rc;
+  if (upgrade->parsed()) return run_upgrade_weights(a);
   if (prior->parsed()) return run_pose_prior(a);
   if (b2a->parsed()) return run_bvh2amass(a);
   return run_refit(a);
@@ -284,6 +304,6 @@ int run_data(const std::vector<std::string>& args) {
 
 }  // namespace
 SF_REGISTER_COMMAND("data", "motion data tools (bvh2amass: retarget BVH onto the SMPL+H body; refit: one pose "
-                    "convention; pose-prior: the optimisation solvers' learned prior)",
+                    "convention; pose-prior: the optimisation solvers' learned prior; upgrade-weights: old IK weights to npz)",
                     run_data);
 }  // namespace skelformer::cli

@@ -48,7 +48,7 @@ int run_train(const std::vector<std::string>& args) {
   double eval_pose_prior = SolveOptions{}.pose_prior;
   double eval_shape_prior = SolveOptions{}.shape_prior;
   app.add_option("--data", data, "AMASS npz / BVH files or folders (repeatable)");
-  app.add_option("--out", out, "checkpoint folder (last.pt, last.optim.pt, state.json, best.pt)");
+  app.add_option("--out", out, "checkpoint folder (last.npz, last.optim.pt, state.json, best.npz)");
   app.add_option("--config", config, "model preset (paper, cpu) or a JSON config file")->capture_default_str();
   app.add_option("--body", body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   app.add_option("--layout", t.layout, "input keypoint layout (the body needs its regressor)")->capture_default_str();
@@ -87,7 +87,7 @@ int run_train(const std::vector<std::string>& args) {
   app.add_option("--seed", t.seed, "random seed")->capture_default_str();
   app.add_option("--device", t.device, "auto | cpu | cuda")->capture_default_str();
   app.add_option("--time-limit", t.time_limit_s, "stop after this many seconds (0 = no limit)")->capture_default_str();
-  app.add_flag("--resume", t.resume, "continue from --out/last.pt");
+  app.add_flag("--resume", t.resume, "continue from --out/last.npz");
   app.add_option("--init", t.init_weights, "start from these weights with a new optimiser and lr schedule (same options, or the same with "
                  "per_joint_head / per_joint_ffn added: the shared layers are copied to every joint)")
       ->excludes("--resume");
@@ -167,7 +167,7 @@ int run_train(const std::vector<std::string>& args) {
   std::printf("trained %lld iterations in %.0f s (%.0f samples/s); loss %.4f -> %.4f\n",
               static_cast<long long>(s.iterations), s.wall_seconds, s.samples_per_second, s.first_loss, s.last_loss);
   if (s.best_iteration >= 0)
-    std::printf("best validation at %lld: MPJPE %.1f mm, MPVPE %.1f mm, rotation error %.2f deg -> %s/best.pt\n",
+    std::printf("best validation at %lld: MPJPE %.1f mm, MPVPE %.1f mm, rotation error %.2f deg -> %s/best.npz\n",
                 static_cast<long long>(s.best_iteration), s.best.mpjpe_mm, s.best.mpvpe_mm, s.best.rotation_error_deg,
                 out.c_str());
   return 0;

@@ -2,8 +2,12 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <set>
 #include <sstream>
 
 #include "skelformer/body/body.h"
@@ -16,10 +20,23 @@
 namespace skelformer {
 namespace {
 
-constexpr const char* kFormat = "skelformer-ik-weights-1";
+constexpr const char* kFormat = "skelformer-ik-weights-2";
+constexpr const char* kLegacyFormat = "skelformer-ik-weights-1";
+constexpr const char* kModelPrefix = "model/";
 
-void write_string(torch::serialize::OutputArchive& a, const std::string& key, const std::string& value) {
-  a.write(key, c10::IValue(value));
+// Every parameter and buffer of the network by its LibTorch name (parameters first, each set in module order).
+std::vector<std::pair<std::string, at::Tensor>> named_tensors(SkelFormer& model) {
+  std::vector<std::pair<std::string, at::Tensor>> out;
+  for (const auto& p : model->named_parameters(/*recurse=*/true)) out.emplace_back(p.key(), p.value());
+  for (const auto& b : model->named_buffers(/*recurse=*/true)) out.emplace_back(b.key(), b.value());
+  return out;
+}
+
+std::string npz_string(const Npz& npz, const std::string& key, const std::string& path) {
+  const NpyArray& a = npz_get(npz, key, path, "a 0-d string");
+  SF_THROW_IF(!a.is_string() || a.numel() != 1, "{}: '{}' is {} {}, expected a 0-d string", path, key,
+              dtype_name(a.dtype, a.itemsize), a.shape_str());
+  return a.to_strings()[0];
 }
 
 std::string read_string(torch::serialize::InputArchive& a, const std::string& key, const std::string& path) {
@@ -50,23 +67,41 @@ std::string body_fingerprint(const BodyModel& body) {
 }
 
 void save_skelformer_weights(const std::string& path, SkelFormer& model, const WeightsMeta& meta) {
-  torch::serialize::OutputArchive a;
-  write_string(a, "format", kFormat);
-  write_string(a, "options", meta.options.to_json());
-  write_string(a, "layout", meta.layout);
-  write_string(a, "body_name", meta.body_name);
-  write_string(a, "body_fingerprint", meta.body_fingerprint);
-  write_string(a, "info", meta.info);
-  a.write("parents", torch::tensor(meta.parents, torch::kLong));
-  torch::serialize::OutputArchive sub;
-  model->save(sub);
-  a.write("model", sub);
-  std::ostringstream bytes;
-  a.save_to(bytes);
-  write_file_atomic(path, bytes.str());
+  Npz npz;
+  npz["format"] = NpyArray::scalar_string(kFormat);
+  npz["options"] = NpyArray::scalar_string(meta.options.to_json());
+  npz["layout"] = NpyArray::scalar_string(meta.layout);
+  npz["body_name"] = NpyArray::scalar_string(meta.body_name);
+  npz["body_fingerprint"] = NpyArray::scalar_string(meta.body_fingerprint);
+  npz["info"] = NpyArray::scalar_string(meta.info);
+  npz["parents"] = NpyArray::from_ints(meta.parents, {static_cast<int64_t>(meta.parents.size())});
+  for (const auto& [name, t] : named_tensors(model)) {
+    SF_CHECK(t.scalar_type() == at::kFloat);  // every tensor of the network is float32 (options.h)
+    npz[kModelPrefix + name] = tensor_to_npy(t.detach().to(torch::kCPU));
+  }
+  // Uncompressed: float weights deflate by a few per cent, and a stored member loads without inflating.
+  write_npz(path, npz, /*compress=*/false);
+}
+
+bool is_libtorch_archive(const std::string& path) {
+  // The first local header: signature, ..., name length at 26, the name at 30. An npz's members are "<key>.npy".
+  std::ifstream f(path, std::ios::binary);
+  char h[30];
+  if (!f.read(h, 30) || std::memcmp(h, "PK\x03\x04", 4) != 0) return false;
+  const size_t n = static_cast<uint8_t>(h[26]) | (static_cast<uint8_t>(h[27]) << 8);
+  std::string name(n, '\0');
+  if (!f.read(name.data(), static_cast<std::streamsize>(n))) return false;
+  return !(n > 4 && name.compare(n - 4, 4, ".npy") == 0);
 }
 
 namespace {
+// Checks that parents [J] holds a kinematic tree (every parent precedes its joint).
+void check_parents(const std::vector<int64_t>& parents, const std::string& path) {
+  for (size_t j = 0; j < parents.size(); ++j)
+    SF_THROW_IF(parents[j] < -1 || parents[j] >= static_cast<int64_t>(j),
+                "{}: parents[{}] = {}, expected -1 (a root) or a joint that precedes it", path, j, parents[j]);
+}
+
 LoadedWeights load_weights_archive(const std::string& path) {
   torch::serialize::InputArchive a;
   try {
@@ -76,7 +111,8 @@ LoadedWeights load_weights_archive(const std::string& path) {
              e.what_without_backtrace());
   }
   LoadedWeights w;
-  SF_THROW_IF(read_string(a, "format", path) != kFormat, "{}: unknown weights format (expected {})", path, kFormat);
+  SF_THROW_IF(read_string(a, "format", path) != kLegacyFormat, "{}: unknown weights format (expected {})", path,
+              kLegacyFormat);
   w.meta.options = SkelFormerOptions::from_json(read_string(a, "options", path), path + ":options");
   w.meta.layout = read_string(a, "layout", path);
   w.meta.body_name = read_string(a, "body_name", path);
@@ -90,10 +126,7 @@ LoadedWeights load_weights_archive(const std::string& path) {
               shape_string(parents.sizes()), J);
   parents = parents.contiguous();
   w.meta.parents = std::vector<int64_t>(parents.data_ptr<int64_t>(), parents.data_ptr<int64_t>() + J);
-  for (int64_t j = 0; j < J; ++j)
-    SF_THROW_IF(w.meta.parents[j] < -1 || w.meta.parents[j] >= j,
-                "{}: parents[{}] = {}, expected -1 (a root) or a joint that precedes it",
-                path, j, w.meta.parents[j]);
+  check_parents(w.meta.parents, path);
   w.model = SkelFormer(w.meta.options, w.meta.parents);
   torch::serialize::InputArchive sub;
   try {
@@ -105,9 +138,64 @@ LoadedWeights load_weights_archive(const std::string& path) {
   w.model->eval();
   return w;
 }
+
+LoadedWeights load_weights_npz(const std::string& path) {
+  const Npz npz = read_npz(path);
+  LoadedWeights w;
+  SF_THROW_IF(!npz.count("format"), "{}: not a SkelFormer weights file (no 'format' array; expected '{}')", path,
+              kFormat);
+  const std::string format = npz_string(npz, "format", path);
+  SF_THROW_IF(format != kFormat, "{}: not a SkelFormer weights file (format '{}', expected '{}')", path, format,
+              kFormat);
+  w.meta.options = SkelFormerOptions::from_json(npz_string(npz, "options", path), path + ":options");
+  w.meta.layout = npz_string(npz, "layout", path);
+  w.meta.body_name = npz_string(npz, "body_name", path);
+  w.meta.body_fingerprint = npz_string(npz, "body_fingerprint", path);
+  w.meta.info = npz_string(npz, "info", path);
+  const int64_t J = w.meta.options.num_joints;
+  const NpyArray& parents = npz_get(npz, "parents", path, fmt::format("[num_joints={}] int64", J));
+  SF_THROW_IF(parents.dtype != DType::kInt64 || parents.shape != std::vector<int64_t>{J},
+              "{}: 'parents' is {} {}, expected [num_joints={}] int64", path, dtype_name(parents.dtype, parents.itemsize),
+              parents.shape_str(), J);
+  w.meta.parents = parents.to_ints();
+  check_parents(w.meta.parents, path);
+  w.model = SkelFormer(w.meta.options, w.meta.parents);
+  torch::NoGradGuard no_grad;
+  size_t stored = 0;
+  for (const auto& [name, t] : named_tensors(w.model)) {
+    const std::string key = kModelPrefix + name, what = path + ":" + key;
+    const NpyArray& a = npz_get(npz, key, path, fmt::format("float32 {} for these options", shape_string(t.sizes())));
+    SF_THROW_IF(a.dtype != DType::kFloat32 || a.shape != t.sizes().vec(),
+                "{}: {} {}, expected float32 {} (the network its options describe)", what,
+                dtype_name(a.dtype, a.itemsize), a.shape_str(), shape_string(t.sizes()));
+    at::Tensor v = npy_to_tensor(a, what);
+    SF_THROW_IF(!torch::isfinite(v).all().item<bool>(), "{}: holds NaN or Inf", what);
+    t.copy_(v);
+    ++stored;
+  }
+  const auto is_model_key = [](const auto& kv) { return kv.first.rfind(kModelPrefix, 0) == 0; };
+  if (static_cast<size_t>(std::count_if(npz.begin(), npz.end(), is_model_key)) != stored) {
+    std::set<std::string> mine;  // every expected array is there, so some array is not the network's
+    for (const auto& [name, t] : named_tensors(w.model)) mine.insert(kModelPrefix + name);
+    for (const auto& kv : npz)
+      SF_THROW_IF(is_model_key(kv) && !mine.count(kv.first),
+                  "{}: '{}' is not a tensor of the network its options describe", path, kv.first);
+  }
+  w.model->eval();
+  return w;
+}
 }  // namespace
 
 LoadedWeights load_skelformer_weights(const std::string& path) {
+  SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
+  SF_THROW_IF(is_libtorch_archive(path),
+              "{}: a LibTorch archive, not an npz (weights format 1 of SkelFormer-C++ before 2026-12-18 was one); "
+              "convert a file you made once with `skelformer data upgrade-weights {} --out NEW.npz`",
+              path, path);
+  return load_weights_npz(path);
+}
+
+LoadedWeights load_legacy_skelformer_weights(const std::string& path) {
   SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
   // LibTorch's archive reader parses TorchScript source from the zip and trusts it: a damaged file can crash it
   // (fuzz/regressions/ik_weights). Every member's CRC is checked first, so truncation and corruption are refused

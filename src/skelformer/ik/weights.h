@@ -1,9 +1,18 @@
 // SkelFormer weight files: the network's parameters and buffers (incl. the mean pose) plus the metadata that
-// ties them to a body and a keypoint layout. LibTorch archive (torch::serialize), one file.
+// ties them to a body and a keypoint layout. One npz file (core/npy.h), readable with numpy.
 //
-// Stored keys: "format" = "skelformer-ik-weights-1", "options" (SkelFormerOptions JSON), "layout" (input layout
-// name), "body_name", "body_fingerprint" (see body_fingerprint), "parents" [J] int64, "info" (free text: data,
-// iterations, ...), and the module under "model".
+// Format 2 ("skelformer-ik-weights-2"), the arrays of the npz:
+//   format            0-d string "skelformer-ik-weights-2"
+//   options           0-d string, the SkelFormerOptions JSON
+//   layout            0-d string, the input keypoint layout ("wholebody65")
+//   body_name         0-d string; body_fingerprint 0-d string (see body_fingerprint)
+//   info              0-d string, free text (data, iterations, ...)
+//   parents           [J] int64, the output skeleton's kinematic tree
+//   model/<name>      every parameter and buffer of the network under its LibTorch name (e.g.
+//                     "model/encoder.0.ffn.0.weight"), float32, the module's shape
+// Stored uncompressed, in key order, with fixed zip timestamps: the same network gives the same bytes.
+// Format 1 (before 2026-12-18) was a LibTorch archive; load_skelformer_weights refuses it with the command that
+// converts it (load_legacy_skelformer_weights), because LibTorch's archive reader trusts the file it is given.
 #pragma once
 
 #include <string>
@@ -32,10 +41,17 @@ struct LoadedWeights {
 /// 0.1 mm. Equal digests mean the same skeleton and rest joints.
 std::string body_fingerprint(const BodyModel& body);
 
-/// Writes atomically.
+/// Writes format 2 atomically.
 void save_skelformer_weights(const std::string& path, SkelFormer& model, const WeightsMeta& meta);
-/// Reads a weights file; throws Error naming the file when it is not one (or is damaged).
+/// Reads a format-2 weights file; throws Error naming the file (and the array) when it is not one, is damaged,
+/// or its arrays do not match the network its options describe (missing, extra, wrong shape or dtype, NaN/Inf).
 LoadedWeights load_skelformer_weights(const std::string& path);
+/// Reads a format-1 file (a LibTorch archive) for conversion (`skelformer data upgrade-weights`). Every zip
+/// member's CRC is checked first, but a file crafted to pass them can still crash LibTorch's TorchScript
+/// parser: use this on files you made, not on files from elsewhere.
+LoadedWeights load_legacy_skelformer_weights(const std::string& path);
+/// True when `path` is a zip whose first member is not an .npy array (a LibTorch archive, e.g. format 1).
+bool is_libtorch_archive(const std::string& path);
 
 /// Checks that weights fit a body and an input layout; throws Error with the mismatch (joints, kinematic tree,
 /// shape components, missing keypoint regressor for the layout). A different rest shape (fingerprint) with the
@@ -47,6 +63,6 @@ void check_weights_compatible(const WeightsMeta& meta, const BodyModel& body, co
 std::string resolve_weights_path(const std::string& explicit_path, const std::string& source_dir);
 
 /// The shipped weights' file name (cpu preset, default body, wholebody65).
-constexpr const char* kDefaultWeightsFile = "skelformer_cpu_default_wholebody65.pt";
+constexpr const char* kDefaultWeightsFile = "skelformer_cpu_default_wholebody65.npz";
 
 }  // namespace skelformer

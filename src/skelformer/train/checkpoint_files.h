@@ -1,4 +1,4 @@
-// Training checkpoints as one unit. A resume needs last.pt, last.optim.pt and state.json from the same iteration,
+// Training checkpoints as one unit. A resume needs last.npz, last.optim.pt and state.json from the same iteration,
 // but three files cannot be replaced by one atomic rename. So a checkpoint is written into `checkpoint.next/`
 // under its final names, committed by renaming that folder to `checkpoint.commit/` (the one atomic step), and then
 // its files are moved into the output folder and the empty folder removed. A run killed before the commit leaves

@@ -13,7 +13,7 @@ namespace skelformer {
 namespace {
 namespace fs = std::filesystem;
 
-const std::vector<std::string> kNames = {"last.pt", "last.optim.pt", "state.json", "best.pt"};
+const std::vector<std::string> kNames = {"last.npz", "last.optim.pt", "state.json", "best.npz"};
 
 class CheckpointFiles : public ::testing::Test {
  protected:
@@ -32,10 +32,10 @@ class CheckpointFiles : public ::testing::Test {
   }
   // The three files of a checkpoint of iteration `it`.
   void write_set(const std::string& d, int it) const {
-    for (const char* n : {"last.pt", "last.optim.pt", "state.json"}) put(d + "/" + n, std::to_string(it));
+    for (const char* n : {"last.npz", "last.optim.pt", "state.json"}) put(d + "/" + n, std::to_string(it));
   }
   void expect_set(int it) const {
-    for (const char* n : {"last.pt", "last.optim.pt", "state.json"}) EXPECT_EQ(read_file(path(n)), std::to_string(it)) << n;
+    for (const char* n : {"last.npz", "last.optim.pt", "state.json"}) EXPECT_EQ(read_file(path(n)), std::to_string(it)) << n;
     EXPECT_FALSE(fs::exists(checkpoint_staging_dir(dir_)));
     EXPECT_FALSE(fs::exists(checkpoint_commit_dir(dir_)));
   }
@@ -53,7 +53,7 @@ TEST_F(CheckpointFiles, AFailedWriteKeepsThePreviousCheckpoint) {
   commit_checkpoint(dir_, [&](const std::string& d) { write_set(d, 1); });
   EXPECT_THROW(commit_checkpoint(dir_,
                                  [&](const std::string& d) {
-                                   put(d + "/last.pt", "2");
+                                   put(d + "/last.npz", "2");
                                    SF_THROW("disk full");
                                  }),
                Error);
@@ -63,7 +63,7 @@ TEST_F(CheckpointFiles, AFailedWriteKeepsThePreviousCheckpoint) {
 // Killed while writing the new set (before the commit): the old set is whole, the staging folder is discarded.
 TEST_F(CheckpointFiles, RecoveryDiscardsAnUncommittedCheckpoint) {
   write_set(dir_, 1);
-  put(checkpoint_staging_dir(dir_) + "/last.pt", "2");
+  put(checkpoint_staging_dir(dir_) + "/last.npz", "2");
   EXPECT_FALSE(recover_checkpoint(dir_, kNames));
   expect_set(1);
 }
@@ -74,7 +74,7 @@ TEST_F(CheckpointFiles, RecoveryFinishesACommittedCheckpoint) {
   write_set(dir_, 1);
   const std::string commit = checkpoint_commit_dir(dir_);
   write_set(commit, 2);
-  fs::rename(commit + "/last.pt", path("last.pt"));
+  fs::rename(commit + "/last.npz", path("last.npz"));
   EXPECT_TRUE(recover_checkpoint(dir_, kNames));
   expect_set(2);
   commit_checkpoint(dir_, [&](const std::string& d) { write_set(d, 3); });  // and the next commit works
@@ -83,12 +83,12 @@ TEST_F(CheckpointFiles, RecoveryFinishesACommittedCheckpoint) {
 
 TEST_F(CheckpointFiles, RecoveryRemovesTemporariesOnly) {
   write_set(dir_, 1);
-  put(path("last.pt.tmp.12345"), "half");
-  put(path("best.pt.tmp.7"), "half");
+  put(path("last.npz.tmp.12345"), "half");
+  put(path("best.npz.tmp.7"), "half");
   put(path("notes.txt"), "mine");
   recover_checkpoint(dir_, kNames);
-  EXPECT_FALSE(fs::exists(path("last.pt.tmp.12345")));
-  EXPECT_FALSE(fs::exists(path("best.pt.tmp.7")));
+  EXPECT_FALSE(fs::exists(path("last.npz.tmp.12345")));
+  EXPECT_FALSE(fs::exists(path("best.npz.tmp.7")));
   EXPECT_TRUE(fs::exists(path("notes.txt")));
   expect_set(1);
 }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -11,6 +12,8 @@
 #include "skelformer/body/default_body.h"
 #include "skelformer/body/demo_poses.h"
 #include "skelformer/core/check.h"
+#include "skelformer/core/file_io.h"
+#include "skelformer/core/npy.h"
 #include "skelformer/fit/pose_gmm.h"
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/ik/mirroring.h"
@@ -106,7 +109,7 @@ TEST(Weights, RoundTripAndCompatibilityErrors) {
   torch::manual_seed(1);
   auto pose = axis_angle_to_matrix(torch::randn({52, 3}) * 0.3);
   auto model = planted_model(pose);
-  const auto path = tmpdir("weights") + "/w.pt";
+  const auto path = tmpdir("weights") + "/w.npz";
   save_skelformer_weights(path, model, meta_for(model));
   auto w = load_skelformer_weights(path);
   EXPECT_EQ(w.meta.options.to_json(), model->options.to_json());
@@ -121,6 +124,88 @@ TEST(Weights, RoundTripAndCompatibilityErrors) {
   EXPECT_THROW(load_skelformer_weights(path + ".missing"), Error);
   std::ofstream(path + ".junk") << "not a model";
   EXPECT_THROW(load_skelformer_weights(path + ".junk"), Error);
+}
+
+// Rewrites one array of a weights file (or removes it when `value` is null) and returns the load error.
+std::string load_error_after(const std::string& path, const std::string& key, const NpyArray* value) {
+  Npz npz = read_npz(path);
+  if (value) npz[key] = *value;
+  else npz.erase(key);
+  const std::string bad = path + ".tampered.npz";
+  write_npz(bad, npz, false);
+  try {
+    (void)load_skelformer_weights(bad);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Weights, TheNpzFormatRefusesArraysThatAreNotTheNetworksOwn) {
+  torch::manual_seed(2);
+  auto model = planted_model(axis_angle_to_matrix(torch::randn({52, 3}) * 0.3));
+  const auto path = tmpdir("weights_npz") + "/w.npz";
+  save_skelformer_weights(path, model, meta_for(model));
+  const Npz npz = read_npz(path);
+  // A plain npz, readable with numpy: metadata strings, parents and one float32 array per tensor.
+  EXPECT_EQ(npz.at("format").to_strings()[0], "skelformer-ik-weights-2");
+  EXPECT_EQ(npz.at("parents").to_ints(), body().parents);
+  EXPECT_EQ(npz.at("model/mean_pose").shape, (std::vector<int64_t>{52, 3, 3}));
+  const std::string some = "model/input_embed.weight";
+  ASSERT_TRUE(npz.count(some));
+  auto wrong_shape = NpyArray::from_floats(std::vector<float>(7, 0.f), {7});
+  EXPECT_NE(load_error_after(path, some, &wrong_shape).find(some), std::string::npos);
+  auto with_nan = npz.at(some);
+  std::vector<float> values(with_nan.numel(), 0.f);
+  values[3] = std::nanf("");
+  with_nan = NpyArray::from_floats(values, with_nan.shape);
+  EXPECT_NE(load_error_after(path, some, &with_nan).find("NaN"), std::string::npos);
+  EXPECT_NE(load_error_after(path, some, nullptr).find(some), std::string::npos);  // missing
+  auto extra = NpyArray::from_floats({1.f}, {1});
+  EXPECT_NE(load_error_after(path, "model/encoder.9.extra", &extra).find("model/encoder.9.extra"), std::string::npos);
+  auto old_format = NpyArray::scalar_string("skelformer-ik-weights-1");
+  EXPECT_NE(load_error_after(path, "format", &old_format).find("format"), std::string::npos);
+  // Saving the loaded network again gives the same bytes.
+  auto w = load_skelformer_weights(path);
+  save_skelformer_weights(path + ".again.npz", w.model, w.meta);
+  EXPECT_EQ(read_file(path + ".again.npz"), read_file(path));
+}
+
+TEST(Weights, ALibTorchArchiveOfFormatOneIsRefusedAndUpgradesToTheSameNetwork) {
+  torch::manual_seed(3);
+  auto pose = axis_angle_to_matrix(torch::randn({52, 3}) * 0.3);
+  auto model = planted_model(pose);
+  const auto meta = meta_for(model);
+  const auto dir = tmpdir("weights_legacy");
+  // Format 1 as earlier versions wrote it: a LibTorch archive of strings, parents and the module.
+  torch::serialize::OutputArchive a;
+  for (const auto& [k, v] : std::vector<std::pair<std::string, std::string>>{
+           {"format", "skelformer-ik-weights-1"}, {"options", meta.options.to_json()}, {"layout", meta.layout},
+           {"body_name", meta.body_name}, {"body_fingerprint", meta.body_fingerprint}, {"info", meta.info}})
+    a.write(k, c10::IValue(v));
+  a.write("parents", torch::tensor(meta.parents, torch::kLong));
+  torch::serialize::OutputArchive sub;
+  model->save(sub);
+  a.write("model", sub);
+  a.save_to(dir + "/old.pt");
+  EXPECT_TRUE(is_libtorch_archive(dir + "/old.pt"));
+  try {
+    (void)load_skelformer_weights(dir + "/old.pt");
+    ADD_FAILURE() << "a format-1 archive was loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("upgrade-weights"), std::string::npos) << e.what();
+  }
+  auto old = load_legacy_skelformer_weights(dir + "/old.pt");
+  save_skelformer_weights(dir + "/new.npz", old.model, old.meta);
+  EXPECT_FALSE(is_libtorch_archive(dir + "/new.npz"));
+  auto w = load_skelformer_weights(dir + "/new.npz");
+  EXPECT_EQ(w.meta.options.to_json(), meta.options.to_json());
+  EXPECT_EQ(w.meta.info, meta.info);
+  model->eval();
+  auto kp = torch::randn({4, w.meta.options.num_keypoints, 3}) * 0.3;
+  auto vis = torch::ones({4, w.meta.options.num_keypoints}, torch::kBool);
+  torch::NoGradGuard ng;
+  EXPECT_TRUE(torch::equal(w.model->forward(kp, vis).rotations, model->forward(kp, vis).rotations));
 }
 
 // Keypoints of `pose` with `betas` and `trans` through the body module.
@@ -364,7 +449,7 @@ TEST(Train, LossFallsAndResumeContinues) {
   auto s = train_skelformer(skelformer_preset("tiny"), t, body(), data);
   EXPECT_EQ(s.iterations, 80);
   EXPECT_LT(s.last_loss, 0.97 * s.first_loss) << s.first_loss << " -> " << s.last_loss;
-  EXPECT_TRUE(fs::exists(t.out_dir + "/best.pt"));
+  EXPECT_TRUE(fs::exists(t.out_dir + "/best.npz"));
   EXPECT_TRUE(fs::exists(t.out_dir + "/last.optim.pt"));
   EXPECT_GE(s.best_iteration, 40);
   // Resume to 90: starts at 80.
@@ -372,14 +457,14 @@ TEST(Train, LossFallsAndResumeContinues) {
   t.resume = true;
   auto s2 = train_skelformer(skelformer_preset("tiny"), t, body(), data);
   EXPECT_EQ(s2.iterations, 90);
-  auto w = load_skelformer_weights(t.out_dir + "/last.pt");
+  auto w = load_skelformer_weights(t.out_dir + "/last.npz");
   EXPECT_NE(w.meta.info.find("iterations=90"), std::string::npos) << w.meta.info;
 
   // --init: a new run (own folder, schedule from iteration 0) that starts from the trained weights, so its first
   // losses are those of a trained model, not of the untrained one.
   TrainOptions f = t;
   f.resume = false;
-  f.init_weights = t.out_dir + "/last.pt";
+  f.init_weights = t.out_dir + "/last.npz";
   f.out_dir = tmpdir("train_init");
   f.iterations = 10;
   f.warmup = 10;

@@ -159,7 +159,7 @@ struct TrainState {
 };
 
 TrainState read_state(const std::string& path) {
-  SF_THROW_IF(!path_exists(path), "train --resume: {} is missing (a checkpoint is last.pt, last.optim.pt and "
+  SF_THROW_IF(!path_exists(path), "train --resume: {} is missing (a checkpoint is last.npz, last.optim.pt and "
               "state.json together); restart without --resume", path);
   nlohmann::json j;
   try {
@@ -226,11 +226,11 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     SF_THROW_IF(ec || !fs::is_directory(opt.out_dir), "{}: cannot create the training output folder (--out): {}",
                 opt.out_dir, ec ? ec.message() : std::string("it exists and is not a folder"));
   }
-  const std::string last = opt.out_dir + "/last.pt", last_optim = opt.out_dir + "/last.optim.pt",
-                    state_path = opt.out_dir + "/state.json", best_path = opt.out_dir + "/best.pt";
+  const std::string last = opt.out_dir + "/last.npz", last_optim = opt.out_dir + "/last.optim.pt",
+                    state_path = opt.out_dir + "/state.json", best_path = opt.out_dir + "/best.npz";
   // A run killed while writing a checkpoint left it committed (finished here) or not (discarded: the previous
   // checkpoint is whole), and perhaps the temporaries of atomic writes (removed).
-  recover_checkpoint(opt.out_dir, {"last.pt", "last.optim.pt", "state.json", "best.pt"});
+  recover_checkpoint(opt.out_dir, {"last.npz", "last.optim.pt", "state.json", "best.npz"});
 
   SkelFormerOptions mo = model_opt_in;
   BodySubset subset(body, opt.layout, opt.loss_vertices);
@@ -252,6 +252,9 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   int64_t start = 0, best_it = -1;
   ValidationMetrics best;
   best.mpvpe_mm = 1e30;
+  SF_THROW_IF(opt.resume && !path_exists(last) && path_exists(opt.out_dir + "/last.pt"),
+              "train --resume: {}/last.pt is a checkpoint of an earlier version (weights format 1); convert it with "
+              "`skelformer data upgrade-weights {}/last.pt --out {}` and resume again", opt.out_dir, opt.out_dir, last);
   if (opt.resume && path_exists(last)) {
     auto w = load_skelformer_weights(last);
     SF_THROW_IF(w.meta.options.to_json() != mo.to_json(),
@@ -265,7 +268,7 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
     SF_THROW_IF(at != std::string::npos && w.meta.info.substr(at) != fmt::format(" iterations={}", st.iteration),
                 "train --resume: {} holds{} but {} says iteration {}: the checkpoint's files are from different "
                 "iterations; restart without --resume", last, w.meta.info.substr(at), state_path, st.iteration);
-    SF_THROW_IF(!path_exists(last_optim), "train --resume: {} is missing (a checkpoint is last.pt, last.optim.pt and "
+    SF_THROW_IF(!path_exists(last_optim), "train --resume: {} is missing (a checkpoint is last.npz, last.optim.pt and "
                 "state.json together); restart without --resume", last_optim);
     start = st.iteration;
     best_it = st.best_iteration;
@@ -329,12 +332,12 @@ TrainSummary train_skelformer(const SkelFormerOptions& model_opt_in, const Train
   const at::Tensor part_masks =
       opt.augment.part_drop > 0 ? part_drop_masks(body.keypoint_regressors.at(opt.layout).names) : at::Tensor();
 
-  // One checkpoint = last.pt + last.optim.pt + state.json of one iteration, replaced together
+  // One checkpoint = last.npz + last.optim.pt + state.json of one iteration, replaced together
   // (train/checkpoint_files.h).
   auto save = [&](int64_t it) {
     meta.info = opt.info + fmt::format(" iterations={}", it);
     commit_checkpoint(opt.out_dir, [&](const std::string& dir) {
-      save_skelformer_weights(dir + "/last.pt", model, meta);
+      save_skelformer_weights(dir + "/last.npz", model, meta);
       torch::serialize::OutputArchive a;
       optimizer.save(a);
       std::ostringstream bytes;

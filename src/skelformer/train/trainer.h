@@ -8,8 +8,8 @@
 //     + w_betas  * mean (beta_hat - beta)^2                   shape
 // AdamW; lr warm-up from lr * warmup_factor over `warmup` iterations, then cosine decay to lr_min.
 // Validation on held-out clips every `validate_every` iterations under the paper's protocol (20 % occlusion,
-// sigma = 20 mm), with the mirror test; the best model (lowest validation MPVPE) is kept as best.pt.
-// Checkpoints (last.pt + last.optim.pt + state.json in out_dir, replaced as one unit: train/checkpoint_files.h)
+// sigma = 20 mm), with the mirror test; the best model (lowest validation MPVPE) is kept as best.npz.
+// Checkpoints (last.npz + last.optim.pt + state.json in out_dir, replaced as one unit: train/checkpoint_files.h)
 // every `checkpoint_every` iterations and at the end; --resume continues from them; init_weights starts a new run (new optimiser, new lr schedule) from trained
 // weights, e.g. to fine-tune on other data or augmentation. Each iteration seeds the generator with seed + iteration, so a resumed run draws
 // the same batches as an uninterrupted one.
@@ -71,7 +71,7 @@ struct TrainSummary {
   double wall_seconds = 0;
 };
 
-/// Trains (or resumes) and writes out_dir/{last.pt, last.optim.pt, state.json, best.pt}.
+/// Trains (or resumes) and writes out_dir/{last.npz, last.optim.pt, state.json, best.npz}.
 TrainSummary train_skelformer(const SkelFormerOptions& model_options, const TrainOptions& options,
                               const BodyModel& body, const PoseData& data);
 
