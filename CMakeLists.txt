@@ -18,6 +18,9 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(skelformer_helpers)
+if(SKELFORMER_USE_PCH)
+  sf_find_torch_free_files()
+endif()
 
 find_package(Torch REQUIRED)
 # LibTorch's at::parallel_for is a header template: code that calls it runs in parallel only when it is itself

@@ -19,11 +19,76 @@ function(sf_add_library)
   add_library(skelformer::${A_NAME} ALIAS ${t})
 endfunction()
 
-# One precompiled torch/torch.h shared by every target (REUSE_FROM), built once per build tree.
+# Finds the project's sources and headers that do not include LibTorch (torch/, ATen/ or c10/), directly or through
+# the project's own headers, and keeps their absolute paths in the global property SF_TORCH_FREE_FILES. Such a
+# source compiles without the torch/torch.h PCH (sf_skip_pch_where_torch_free): force-including that PCH adds
+# 8-15 s to a source that does not use it. Conditional includes count as includes. The scan runs at configure time;
+# a file whose includes change later keeps its old setting until the next configure, which costs build time only
+# (every source that uses LibTorch includes it, so none depends on the PCH to compile).
+function(sf_find_torch_free_files)
+  file(GLOB_RECURSE files ${PROJECT_SOURCE_DIR}/src/*.h ${PROJECT_SOURCE_DIR}/src/*.cpp
+       ${PROJECT_SOURCE_DIR}/apps/*.h ${PROJECT_SOURCE_DIR}/apps/*.cpp
+       ${PROJECT_SOURCE_DIR}/benchmarks/*.h ${PROJECT_SOURCE_DIR}/benchmarks/*.cpp
+       ${PROJECT_SOURCE_DIR}/fuzz/*.h ${PROJECT_SOURCE_DIR}/fuzz/*.cpp)
+  set(torch)
+  foreach(f ${files})
+    string(MAKE_C_IDENTIFIER "${f}" key)
+    set(deps_${key})
+    get_filename_component(dir ${f} DIRECTORY)
+    file(STRINGS ${f} lines REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")
+    foreach(line ${lines})
+      string(REGEX REPLACE "^[ \t]*#[ \t]*include[ \t]*[<\"]([^>\"]+)[>\"].*" "\\1" inc "${line}")
+      if(inc MATCHES "^(torch|ATen|c10)/")
+        list(APPEND torch ${f})
+        break()
+      elseif(inc MATCHES "^skelformer/")
+        list(APPEND deps_${key} ${PROJECT_SOURCE_DIR}/src/${inc})
+      elseif(EXISTS ${dir}/${inc})
+        list(APPEND deps_${key} ${dir}/${inc})
+      endif()
+    endforeach()
+  endforeach()
+  set(changed ON)
+  while(changed)  # a file that includes a torch file is one
+    set(changed OFF)
+    foreach(f ${files})
+      if(NOT f IN_LIST torch)
+        string(MAKE_C_IDENTIFIER "${f}" key)
+        foreach(d ${deps_${key}})
+          if(d IN_LIST torch)
+            list(APPEND torch ${f})
+            set(changed ON)
+            break()
+          endif()
+        endforeach()
+      endif()
+    endforeach()
+  endwhile()
+  set(free ${files})
+  list(REMOVE_ITEM free ${torch})
+  set_property(GLOBAL PROPERTY SF_TORCH_FREE_FILES ${free})
+endfunction()
+
+# Marks the sources of `target` that SF_TORCH_FREE_FILES lists as compiled without the target's PCH.
+function(sf_skip_pch_where_torch_free target)
+  get_property(free GLOBAL PROPERTY SF_TORCH_FREE_FILES)
+  get_target_property(srcs ${target} SOURCES)
+  get_target_property(dir ${target} SOURCE_DIR)
+  foreach(s ${srcs})
+    get_filename_component(abs ${s} ABSOLUTE BASE_DIR ${dir})
+    if(abs IN_LIST free)
+      set_source_files_properties(${s} TARGET_DIRECTORY ${target} PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+    endif()
+  endforeach()
+endfunction()
+
+# One precompiled torch/torch.h shared by every target (REUSE_FROM), built once per build tree, for the sources
+# that include LibTorch.
 function(sf_torch_pch target)
   if(NOT SKELFORMER_USE_PCH)
     return()
   endif()
+  sf_skip_pch_where_torch_free(${target})
   if(NOT TARGET sf_torch_pch_host)
     # CONFIGURE writes only when the content changes: a rewritten host would rebuild the PCH and every target.
     file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/sf_torch_pch_host.cpp CONTENT "// host of the shared torch/torch.h PCH\n")

@@ -14,48 +14,31 @@ endforeach()
 target_link_libraries(skelformer PRIVATE ${SF_CLI_LIBS} sf_core_torch CLI11::CLI11)
 sf_torch_pch(skelformer)
 
-# The reduced robustness protocol (scripts/check_bench_accuracy.sh): the benchmark runs and its outputs are complete.
-if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME bench_accuracy_reduced
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_bench_accuracy.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA})
-  set_tests_properties(bench_accuracy_reduced PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
-endif()
-# Exit codes and messages of usage errors and bad input (scripts/check_cli_exit_codes.sh).
-if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME cli_exit_codes COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_cli_exit_codes.sh $<TARGET_FILE:skelformer>)
-  set_tests_properties(cli_exit_codes PROPERTIES TIMEOUT 120)
-endif()
-# Byte-identical outputs for the same input and options: triangulate, solve, detect, capture
-# (scripts/check_determinism.sh).
-if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME cli_determinism
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_determinism.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
-            ${PROJECT_SOURCE_DIR}/models)
-  set_tests_properties(cli_determinism PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
-endif()
+# sf_cli_test(<name> <script> TIMEOUT <s> COST <s> [ARGS ...]): a ctest that runs scripts/<script> on the skelformer
+# binary (exit 77 = skipped, e.g. without ../shared/data). COST is the test's measured run time in seconds: ctest
+# starts the costliest tests first, so a fresh build (no timing history yet) does not end with one long test
+# running alone.
+function(sf_cli_test name script)
+  cmake_parse_arguments(A "" "TIMEOUT;COST" "ARGS" ${ARGN})
+  add_test(NAME ${name} COMMAND ${PROJECT_SOURCE_DIR}/scripts/${script} $<TARGET_FILE:skelformer> ${A_ARGS})
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT ${A_TIMEOUT} COST ${A_COST})
+endfunction()
 
-# capture and train killed at random moments (SIGKILL, SIGTERM, SIGINT): nothing corrupt left, and the rerun or
-# --resume gives the uninterrupted run's files (scripts/check_interruption.sh, docs/reliability.md).
 if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME cli_interruption
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_interruption.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
-            ${PROJECT_SOURCE_DIR}/models)
-  set_tests_properties(cli_interruption PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
-endif()
-
-# The synthetic studio from the CLI: synth, render --calib, detect --compare, regressor fit (scripts/check_synth.sh).
-if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME synth_cli
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_synth.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
-            ${PROJECT_SOURCE_DIR}/models)
-  set_tests_properties(synth_cli PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
-endif()
-
-# Every file-reading command on a corpus of broken inputs: exit 1 or 2, a message naming the file and the field,
-# nothing left at the output path (scripts/check_bad_inputs.sh, docs/bad_inputs.md).
-if(SKELFORMER_BUILD_TESTS)
-  add_test(NAME cli_bad_inputs
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_bad_inputs.sh $<TARGET_FILE:skelformer> ${SKELFORMER_SHARED_DATA}
-            ${PROJECT_SOURCE_DIR}/models)
-  set_tests_properties(cli_bad_inputs PROPERTIES TIMEOUT 600)
+  set(data ${SKELFORMER_SHARED_DATA})
+  set(models ${PROJECT_SOURCE_DIR}/models)
+  # Every file-reading command on a corpus of broken inputs: exit 1 or 2, a message naming the file and the field,
+  # nothing left at the output path (docs/bad_inputs.md).
+  sf_cli_test(cli_bad_inputs check_bad_inputs.sh TIMEOUT 600 COST 100 ARGS ${data} ${models})
+  # The reduced robustness protocol: the benchmark runs and its outputs are complete.
+  sf_cli_test(bench_accuracy_reduced check_bench_accuracy.sh TIMEOUT 600 COST 55 ARGS ${data})
+  # capture and train killed at random moments (SIGKILL, SIGTERM, SIGINT): nothing corrupt left, and the rerun or
+  # --resume gives the uninterrupted run's files (docs/reliability.md).
+  sf_cli_test(cli_interruption check_interruption.sh TIMEOUT 300 COST 40 ARGS ${data} ${models})
+  # The synthetic studio from the CLI: synth, render --calib, detect --compare, regressor fit.
+  sf_cli_test(synth_cli check_synth.sh TIMEOUT 600 COST 32 ARGS ${data} ${models})
+  # Byte-identical outputs for the same input and options: triangulate, solve, detect, capture.
+  sf_cli_test(cli_determinism check_determinism.sh TIMEOUT 300 COST 12 ARGS ${data} ${models})
+  # Exit codes and messages of usage errors and bad input.
+  sf_cli_test(cli_exit_codes check_cli_exit_codes.sh TIMEOUT 120 COST 6)
 endif()
