@@ -248,7 +248,7 @@ if [ -f "$clip1" ] && [ -f "$clip2" ]; then
       cmp -s "$out/$f" "$tmp/tref/$f" || fail "after --resume $f differs from the uninterrupted run's"
     done
     [ -s "$out/last.optim.pt" ] || fail "after --resume last.optim.pt is missing"
-    [ "$(cd "$out" && ls -A | sort | tr '\n' ' ')" = "best.npz last.optim.pt last.npz state.json " ] ||
+    [ "$(cd "$out" && ls -A | sort | tr '\n' ' ')" = "best.npz last.npz last.optim.pt state.json " ] ||
       fail "after --resume $out holds $(cd "$out" && ls -A | tr '\n' ' ')"
   done
   echo "ok: train, 2 interrupted runs, each resumed to the uninterrupted run's checkpoint"
