@@ -151,10 +151,19 @@ SolveResult IkSolver::solve(const at::Tensor& keypoints_in, const at::Tensor& co
   } else {
     solve_with_network(kp, vis, weight, opt, r, answer_kp, lap);
   }
-  r.poses = matrix_to_axis_angle(r.rotations).reshape({F, -1});
-  // How far the answer's keypoints are from the input: a per-frame check for the user (bad frames, outliers).
-  auto v = vis.to(torch::kFloat);
-  r.keypoint_error = ((answer_kp - kp).norm(2, -1) * v).sum(1) / v.sum(1);  // NaN where nothing is visible
+  // Axis-angle poses, and how far the answer's keypoints are from the input (a per-frame check for the user: bad
+  // frames, outliers; NaN where nothing is visible), in batches written into the result: the conversion's
+  // workspace is one batch's, not the sequence's (docs/memory.md).
+  r.poses = torch::empty({F, 3 * r.rotations.size(1)}, r.rotations.options());  // [F, 3J]
+  r.keypoint_error = torch::empty({F});                                          // [F]
+  for (int64_t s = 0; s < F; s += opt.batch) {
+    const int64_t e = std::min(F, s + opt.batch);
+    r.poses.slice(0, s, e).copy_(matrix_to_axis_angle(r.rotations.slice(0, s, e)).reshape({e - s, -1}));
+    auto v = vis.slice(0, s, e).to(torch::kFloat);
+    r.keypoint_error.slice(0, s, e).copy_(((answer_kp.slice(0, s, e) - kp.slice(0, s, e)).norm(2, -1) * v).sum(1) /
+                                          v.sum(1));
+  }
+  answer_kp = at::Tensor();  // [F, K, 3], no longer needed
 
   torch::NoGradGuard ng;
   ForwardOptions fo;
