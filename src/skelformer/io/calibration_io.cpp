@@ -181,9 +181,17 @@ class TopLevelMaps : public YAML::EventHandler {
 // starts with a stray ',' is returned as an empty document again and again (YAML::LoadAll never ends). A stream
 // holds at most one document more than its lines that start with '---' or '...', so more is that loop.
 void check_yaml_maps(const std::string& yaml, const std::string& path) {
+  // A line that starts with '---' or '...' must be a document marker (alone, or followed by a space or tab):
+  // OpenCV 4.6 loops forever on "...- x" after a sequence, which yaml-cpp reads as a plain scalar.
   size_t max_documents = 1;
-  for (size_t at = 0; at < yaml.size();) {
-    if (yaml.compare(at, 3, "---") == 0 || yaml.compare(at, 3, "...") == 0) ++max_documents;
+  for (size_t at = 0, line = 1; at < yaml.size(); ++line) {
+    if (yaml.compare(at, 3, "---") == 0 || yaml.compare(at, 3, "...") == 0) {
+      ++max_documents;
+      const char next = at + 3 < yaml.size() ? yaml[at + 3] : '\n';
+      SF_THROW_IF(next != '\n' && next != '\r' && next != ' ' && next != '\t',
+                  "{}: line {} starts with '{}' but is not a document marker (expected '{}' alone on its line or "
+                  "followed by a space)", path, line, yaml.substr(at, 3), yaml.substr(at, 3));
+    }
     const size_t eol = yaml.find('\n', at);
     if (eol == std::string::npos) break;
     at = eol + 1;
