@@ -426,6 +426,10 @@ nc solve_out_folder_missing
 X=1 t 1 -o "$c/no" -m "$c/no/such/folder/r.npz" -- solve --keypoints "$fx/k3.npz" --out "$c/no/such/folder/r.npz"
 nc solve_weights_not_weights
 t 1 -o "$c/r.npz" -m "$fx/not_npz.npz" -- solve --keypoints "$fx/k3.npz" --weights "$fx/not_npz.npz" --out "$c/r.npz"
+nc upgrade_weights_missing
+X=1 t 1 -o "$c/u.npz" -m "$fx/missing.pt" -- data upgrade-weights "$fx/missing.pt" --out "$c/u.npz"
+nc upgrade_weights_not_an_archive
+X=1 t 1 -o "$c/u.npz" -m "$fx/not_npz.npz" -- data upgrade-weights "$fx/not_npz.npz" --out "$c/u.npz"
 nc solve_body_nan
 X=1 t 1 -o "$c/r.npz" -m "$fx/body_nan.npz" -m v_template -- solve --keypoints "$fx/k3.npz" --body "$fx/body_nan.npz" --out "$c/r.npz"
 

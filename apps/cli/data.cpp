@@ -244,6 +244,7 @@ int run_refit(const DataArgs& a) {
 int run_upgrade_weights(const DataArgs& a) {
   SF_THROW_IF(a.inputs.size() != 1, "upgrade-weights: give one weights file, got {}", a.inputs.size());
   const std::string& in = a.inputs[0];
+  SF_THROW_IF(!path_exists(in), "upgrade-weights: weights file '{}' does not exist", in);
   SF_THROW_IF(!is_libtorch_archive(in), "upgrade-weights: {} is not a LibTorch archive (format 1); a format-2 file "
               "needs no conversion", in);
   LoadedWeights w = load_legacy_skelformer_weights(in);
