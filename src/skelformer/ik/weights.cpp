@@ -102,6 +102,17 @@ void check_parents(const std::vector<int64_t>& parents, const std::string& path)
                 "{}: parents[{}] = {}, expected -1 (a root) or a joint that precedes it", path, j, parents[j]);
 }
 
+// The string fields of the metadata (options JSON, layout, body name and fingerprint, info), from `get(key)`: the
+// same keys in both formats.
+template <class Get>
+void read_meta_strings(WeightsMeta& meta, const std::string& path, Get&& get) {
+  meta.options = SkelFormerOptions::from_json(get("options"), path + ":options");
+  meta.layout = get("layout");
+  meta.body_name = get("body_name");
+  meta.body_fingerprint = get("body_fingerprint");
+  meta.info = get("info");
+}
+
 LoadedWeights load_weights_archive(const std::string& path) {
   torch::serialize::InputArchive a;
   try {
@@ -113,11 +124,7 @@ LoadedWeights load_weights_archive(const std::string& path) {
   LoadedWeights w;
   SF_THROW_IF(read_string(a, "format", path) != kLegacyFormat, "{}: unknown weights format (expected {})", path,
               kLegacyFormat);
-  w.meta.options = SkelFormerOptions::from_json(read_string(a, "options", path), path + ":options");
-  w.meta.layout = read_string(a, "layout", path);
-  w.meta.body_name = read_string(a, "body_name", path);
-  w.meta.body_fingerprint = read_string(a, "body_fingerprint", path);
-  w.meta.info = read_string(a, "info", path);
+  read_meta_strings(w.meta, path, [&](const char* key) { return read_string(a, key, path); });
   at::Tensor parents;
   a.read("parents", parents);
   const int64_t J = w.meta.options.num_joints;
@@ -147,11 +154,7 @@ LoadedWeights load_weights_npz(const std::string& path) {
   const std::string format = npz_string(npz, "format", path);
   SF_THROW_IF(format != kFormat, "{}: not a SkelFormer weights file (format '{}', expected '{}')", path, format,
               kFormat);
-  w.meta.options = SkelFormerOptions::from_json(npz_string(npz, "options", path), path + ":options");
-  w.meta.layout = npz_string(npz, "layout", path);
-  w.meta.body_name = npz_string(npz, "body_name", path);
-  w.meta.body_fingerprint = npz_string(npz, "body_fingerprint", path);
-  w.meta.info = npz_string(npz, "info", path);
+  read_meta_strings(w.meta, path, [&](const char* key) { return npz_string(npz, key, path); });
   const int64_t J = w.meta.options.num_joints;
   const NpyArray& parents = npz_get(npz, "parents", path, fmt::format("[num_joints={}] int64", J));
   SF_THROW_IF(parents.dtype != DType::kInt64 || parents.shape != std::vector<int64_t>{J},
