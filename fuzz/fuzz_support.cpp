@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstring>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -102,7 +103,45 @@ void read_keypoints2d_file(const FuzzInput& in, const std::string& file_name) {
   if (!known_layout(ro.layout)) return;
   ro.image_width = options.count("width") ? std::atoi(options["width"].c_str()) : 0;
   ro.image_height = options.count("height") ? std::atoi(options["height"].c_str()) : 0;
-  expect_clean(path, [&] { (void)read_keypoints2d({path}, ro); });
+  bool whole_ok = false;
+  MultiViewKeypoints2D whole;
+  expect_clean(path, [&] {
+    whole = read_keypoints2d({path}, ro);
+    whole_ok = true;
+  });
+  if (file_name.size() < 4 || file_name.compare(file_name.size() - 4, 4, ".npz") != 0) return;
+  // The streamed read (open_keypoints2d, a block of frames at a time) must agree with the whole read: the same
+  // values when that succeeds, an Error naming the file when it does not.
+  bool stream_ok = false;
+  MultiViewKeypoints2D streamed;
+  expect_clean(path, [&] {
+    const auto in2 = open_keypoints2d({path}, ro);
+    const MultiViewKeypoints2D& h = in2->header();
+    streamed = h;
+    streamed.resize(h.cameras(), h.frames, h.persons, h.num_keypoints);
+    MultiViewKeypoints2D block;
+    for (int64_t first = 0; first < h.frames; first += 3) {
+      const int64_t n = std::min<int64_t>(3, h.frames - first);
+      in2->read(first, n, block);
+      for (int64_t c = 0; c < h.cameras(); ++c)
+        for (int64_t f = 0; f < n; ++f)
+          for (int64_t p = 0; p < h.persons; ++p) {
+            std::copy_n(block.at(c, f, p, 0), 3 * h.num_keypoints, streamed.at(c, first + f, p, 0));
+            streamed.person_id(c, first + f, p) = block.person_id(c, f, p);
+          }
+    }
+    in2->finish();
+    stream_ok = true;
+  });
+  const bool same = whole_ok && stream_ok && whole.data.size() == streamed.data.size() &&
+                    std::memcmp(whole.data.data(), streamed.data.data(), 4 * whole.data.size()) == 0 &&
+                    whole.person_ids == streamed.person_ids && whole.camera_names == streamed.camera_names &&
+                    whole.layout == streamed.layout && whole.fps == streamed.fps;
+  if (whole_ok != stream_ok || (whole_ok && !same)) {
+    std::fprintf(stderr, "fuzz finding: the streamed 2D read disagrees with the whole read (%s / %s): %s\n",
+                 whole_ok ? "read" : "refused", stream_ok ? "read" : "refused", last_rejection().c_str());
+    std::abort();
+  }
 }
 
 std::vector<std::string_view> split_parts(std::string_view text, std::string_view marker, size_t max_parts) {

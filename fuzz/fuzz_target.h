@@ -56,7 +56,8 @@ std::map<std::string, std::string> take_options(std::string_view& text);
 bool known_layout(const std::string& name);
 
 /// The 2D keypoint targets that read one file (MMPose/COCO/MediaPipe JSON, CSV, npz): writes the input (after its
-/// options line "#sf layout=<name> width=<px> height=<px>", default coco17) as `file_name` and reads it.
+/// options line "#sf layout=<name> width=<px> height=<px>", default coco17) as `file_name` and reads it. An npz is
+/// also read as a stream (open_keypoints2d, 3 frames a block), which must agree with the whole read.
 void read_keypoints2d_file(const FuzzInput& in, const std::string& file_name);
 
 /// Splits `text` at each occurrence of `marker` (a line of its own in the seeds, e.g. "\n#file\n").

@@ -137,6 +137,9 @@ if [ -f "$models/blazepose-detector.json" ] && [ -f "$demo/Calib_qualisys.toml" 
     sig=${signals[$q]}
     delay=$(random_delay ${windows[$q]})
     [ -z "${conds[$q]}" ] || rm -rf "$run"
+    # The summary a previous (complete, perhaps --from) run left: a run killed before it removes it keeps it.
+    rm -f "$tmp/prev_summary.json"
+    [ ! -f "$run/summary.json" ] || cp "$run/summary.json" "$tmp/prev_summary.json"
     run_killed "$sig" "$delay" "${conds[$q]}" "$tmp/kill$q.log" "${cap[@]}"
     # What the killed run left: complete outputs (equal to the reference's) and named leftovers, nothing else.
     left="" complete=""
@@ -153,7 +156,8 @@ if [ -f "$models/blazepose-detector.json" ] && [ -f "$demo/Calib_qualisys.toml" 
       [ -f "$tmp/ref/$p" ] || fail "SIG$sig at $delay ms left a file the reference lacks: $p"
       if [ "$p" = summary.json ]; then
         cmp -s <(summary_filtered "$run/$p" full) <(summary_filtered "$tmp/ref/$p" full) ||
-          fail "SIG$sig at $delay ms: summary.json differs from the reference's"
+          { [ -f "$tmp/prev_summary.json" ] && cmp -s "$run/$p" "$tmp/prev_summary.json"; } ||
+          fail "SIG$sig at $delay ms: summary.json differs from the reference's (and from the one there before)"
       else
         cmp -s "$run/$p" "$tmp/ref/$p" || fail "SIG$sig at $delay ms left $p differing from the reference's (half-written?)"
       fi

@@ -82,15 +82,20 @@ int run_triangulate(const std::vector<std::string>& args) {
   CalibrationReadOptions copt;
   copt.units = units;
   const std::vector<Camera> cameras = read_calibration(calib, copt);
-  MultiViewKeypoints2D kp = read_keypoints2d(sources, ropt);  // [C, F, P, K, 3]
+  // The project's 2D npz is streamed a block of frames at a time; other sources are read whole (docs/memory.md).
+  const std::unique_ptr<Keypoints2DBlocks> input = open_keypoints2d(sources, ropt);
+  const MultiViewKeypoints2D& kp = input->header();  // sizes and names: [C, F, P, K, 3]
   log_info(fmt::format("{} cameras, {} views, {} frames, up to {} persons per view, layout {} ({} keypoints)",
                        cameras.size(), kp.cameras(), kp.frames, kp.persons, kp.layout, kp.num_keypoints));
   const std::string source_2d = join(sources);  // for the messages that concern both inputs
   TriangulationResult res;
   try {
-    res = triangulate_sequence(cameras, kp, topt, popt, true);
+    res = triangulate_sequence(cameras, *input, topt, popt, true);
   } catch (const Error& e) {  // e.g. cameras that do not match the 2D views
-    SF_THROW("{} with the 2D keypoints of {}: {}", calib, source_2d, e.what());
+    const std::string m = e.what();
+    // A message that already names the 2D file (a corrupt block, its CRC) is the file's own error.
+    if (sources.size() == 1 && m.find(sources[0]) != std::string::npos) throw;
+    SF_THROW("{} with the 2D keypoints of {}: {}", calib, source_2d, m);
   }
   // Nothing triangulated (cameras paired with the wrong views, no person seen by two cameras ...): an error, and no
   // file of missing points.
@@ -100,9 +105,6 @@ int run_triangulate(const std::vector<std::string>& args) {
               "{} with the 2D keypoints of {}: no keypoint could be triangulated in any of the {} frames (do the "
               "calibration's cameras [{}] match the 2D views [{}]?)",
               calib, source_2d, kp.frames, join(camera_names), join(kp.camera_names));
-  // The 2D keypoints are not needed for the writing, which copies the 3D arrays again (docs/memory.md).
-  std::vector<float>().swap(kp.data);
-  std::vector<int32_t>().swap(kp.person_ids);
   const auto& names = get_layout(kp.layout).names;
   for (size_t n = 0; n < res.persons.size(); ++n) {
     std::string path = out;

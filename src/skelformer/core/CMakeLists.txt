@@ -4,4 +4,4 @@ sf_add_library(NAME core SOURCES log.cpp file_io.cpp npy.cpp blas_threads.cpp al
 # sf_core_torch: npy <-> tensor and named shape checks.
 sf_add_library(NAME core_torch SOURCES tensor_npy.cpp DEPS sf_core TORCH)
 
-sf_add_test(NAME core_test SOURCES npy_test.cpp progress_test.cpp allocator_test.cpp DEPS sf_core_torch)
+sf_add_test(NAME core_test SOURCES npy_test.cpp npz_array_stream_test.cpp quantile_histogram_test.cpp progress_test.cpp allocator_test.cpp DEPS sf_core_torch)

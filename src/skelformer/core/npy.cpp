@@ -574,7 +574,8 @@ struct NpyLayout {
 };
 
 // Parses the header of the .npy bytes [p, p + size) and checks that they hold the data it declares.
-NpyLayout parse_npy_header(const uint8_t* p, size_t size, const std::string& what) {
+// With `check_data` false, [p, p + size) may end with the header (a stream checks the data's size itself).
+NpyLayout parse_npy_header(const uint8_t* p, size_t size, const std::string& what, bool check_data = true) {
   const std::string b(reinterpret_cast<const char*>(p), std::min<size_t>(size, 12));  // magic, version, length
   SF_THROW_IF(size < 10 || b.compare(0, 6, "\x93NUMPY") != 0, "{}: not an .npy array (bad magic)", what);
   int major = uint8_t(b[6]);
@@ -639,7 +640,7 @@ NpyLayout parse_npy_header(const uint8_t* p, size_t size, const std::string& wha
   for (int64_t d : a.shape)
     SF_THROW_IF(__builtin_mul_overflow(need, uint64_t(d), &need) || need > (uint64_t(1) << 62),
                 "{}: shape {} of dtype {} is too large", what, a.shape_str(), descr);
-  SF_THROW_IF(size - l.data_start < need, "{}: truncated data: shape {} dtype {} needs {} bytes, file has {}", what,
+  SF_THROW_IF(check_data && size - l.data_start < need, "{}: truncated data: shape {} dtype {} needs {} bytes, file has {}", what,
               a.shape_str(), descr, need, size - l.data_start);
   l.need = need;
   l.fortran = fortran.find("True") != std::string::npos;
@@ -703,9 +704,16 @@ namespace {
 // order, after checking its CRC-32. Only the end records, the central directory and one member at a time are
 // read; with `keep` false the members are checked in chunks and fn gets an empty buffer (verify_zip_file).
 // Errors name `path` (and the member).
-template <class Fn>
-void for_each_zip_member(const std::string& path, bool keep, Fn&& fn) {
-  const ZipFileReader f(path);
+struct ZipEntry {
+  std::string name, what;  // the member's name, and "<path>:<name>" for errors
+  uint16_t method = 0;
+  uint32_t crc = 0;
+  uint64_t csize = 0, usize = 0, data = 0;  // compressed and uncompressed sizes, offset of the data in the file
+};
+
+// The members of the zip file `f` (`path`) in directory order, from the end records, the central directory and
+// each member's local header; every offset and size is checked against the file's size.
+std::vector<ZipEntry> read_zip_directory(const ZipFileReader& f, const std::string& path) {
   const uint64_t size = f.size();
   SF_THROW_IF(size < 22, "{}: not an npz file (too short, {} bytes)", path, size);
   // End of central directory: last 22..(22+65535) bytes.
@@ -733,33 +741,59 @@ void for_each_zip_member(const std::string& path, bool keep, Fn&& fn) {
   // The directory runs from cd_off towards the end records: everything from there to the end of the file is
   // read (a few kB for a well-formed file).
   const FileBytes cd{cd_off < size ? f.read(cd_off, size - cd_off) : std::string(), std::min(cd_off, size), size};
+  std::vector<ZipEntry> out;
   uint64_t p = cd_off;
   for (uint64_t e = 0; e < entries; ++e) {
     SF_THROW_IF(!cd.has(p, 46) || cd.u32(p) != 0x02014b50, "{}: corrupt zip central directory (entry {})", path, e);
-    uint16_t method = cd.u16(p + 10);
-    uint32_t crc = cd.u32(p + 16);
-    uint64_t csize = cd.u32(p + 20), usize = cd.u32(p + 24);
+    ZipEntry z;
+    z.method = cd.u16(p + 10);
+    z.crc = cd.u32(p + 16);
+    z.csize = cd.u32(p + 20);
+    z.usize = cd.u32(p + 24);
     uint16_t nlen = cd.u16(p + 28), xlen = cd.u16(p + 30), clen = cd.u16(p + 32);
     uint64_t loff = cd.u32(p + 42);
     SF_THROW_IF(!cd.has(p + 46, uint64_t(nlen) + xlen), "{}: truncated zip directory", path);
-    std::string name = cd.data.substr(size_t(p + 46 - cd.base), nlen);
+    z.name = cd.data.substr(size_t(p + 46 - cd.base), nlen);
     for (uint64_t x = p + 46 + nlen; x + 4 <= p + 46 + nlen + xlen;) {  // zip64 extra field
       uint16_t id = cd.u16(x), sz = cd.u16(x + 2);
       if (id == 0x0001) {
         uint64_t q = x + 4;
-        if (usize == 0xffffffffu) { usize = cd.u64(q); q += 8; }
-        if (csize == 0xffffffffu) { csize = cd.u64(q); q += 8; }
+        if (z.usize == 0xffffffffu) { z.usize = cd.u64(q); q += 8; }
+        if (z.csize == 0xffffffffu) { z.csize = cd.u64(q); q += 8; }
         if (loff == 0xffffffffu) { loff = cd.u64(q); q += 8; }
       }
       x += 4 + sz;
     }
     p += 46 + nlen + xlen + clen;
-    std::string what = path + ":" + name;
-    SF_THROW_IF(!inside(size, loff, 30), "{}: corrupt local header", what);
+    z.what = path + ":" + z.name;
+    SF_THROW_IF(!inside(size, loff, 30), "{}: corrupt local header", z.what);
     const FileBytes local{f.read(loff, 30), loff, size};
-    SF_THROW_IF(local.u32(loff) != 0x04034b50, "{}: corrupt local header", what);
-    const uint64_t data = loff + 30 + local.u16(loff + 26) + local.u16(loff + 28);
-    SF_THROW_IF(!inside(size, data, csize), "{}: truncated member ({} bytes needed, file ends)", what, csize);
+    SF_THROW_IF(local.u32(loff) != 0x04034b50, "{}: corrupt local header", z.what);
+    z.data = loff + 30 + local.u16(loff + 26) + local.u16(loff + 28);
+    SF_THROW_IF(!inside(size, z.data, z.csize), "{}: truncated member ({} bytes needed, file ends)", z.what, z.csize);
+    out.push_back(std::move(z));
+  }
+  return out;
+}
+
+// The npz key of a member name (without ".npy").
+std::string npz_key(const std::string& name) {
+  return name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0 ? name.substr(0, name.size() - 4) : name;
+}
+
+// Calls fn(member name, "<path>:<name>", member bytes) for each member of the zip file `path`, in directory
+// order, after checking its CRC-32. Only the end records, the central directory and one member at a time are
+// read; with `keep` false the members are checked in chunks and fn gets an empty buffer (verify_zip_file).
+// Members whose key is in `skip` are neither read nor checked. Errors name `path` (and the member).
+template <class Fn>
+void for_each_zip_member(const std::string& path, bool keep, Fn&& fn, const std::vector<std::string>& skip = {}) {
+  const ZipFileReader f(path);
+  for (const ZipEntry& z : read_zip_directory(f, path)) {
+    if (std::find(skip.begin(), skip.end(), npz_key(z.name)) != skip.end()) continue;
+    const std::string& what = z.what;
+    const uint16_t method = z.method;
+    const uint32_t crc = z.crc;
+    const uint64_t csize = z.csize, usize = z.usize, data = z.data;
     std::vector<uint8_t> raw;
     uint32_t got = 0;
     if (method == 0) {
@@ -784,15 +818,14 @@ void for_each_zip_member(const std::string& path, bool keep, Fn&& fn) {
       SF_THROW("{}: unsupported zip compression method {}", what, method);
     }
     SF_THROW_IF(got != crc, "{}: CRC mismatch (corrupt file)", what);
-    fn(name, what, raw);
+    fn(z.name, what, raw);
   }
 }
 
-Npz parse_npz(const std::string& path) {
+Npz parse_npz(const std::string& path, const std::vector<std::string>& skip) {
   Npz out;
   for_each_zip_member(path, true, [&](const std::string& name, const std::string& what, std::vector<uint8_t>& raw) {
-    std::string key = name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0 ? name.substr(0, name.size() - 4)
-                                                                                       : name;
+    const std::string key = npz_key(name);
     // Pickled members (e.g. the joint-name dictionaries inside official SMPL-X files) are code, not data:
     // they are skipped, so the plain arrays beside them stay readable. Asking for one later reports it missing.
     if (is_object_array(raw.data(), raw.size())) {
@@ -800,7 +833,7 @@ Npz parse_npz(const std::string& path) {
       return;
     }
     out[key] = parse_npy_buffer(std::move(raw), what);
-  });
+  }, skip);
   return out;
 }
 }  // namespace
@@ -814,9 +847,21 @@ void verify_zip_file(const std::string& path) {
   }
 }
 
-Npz read_npz(const std::string& path) {
+std::vector<std::string> npz_keys(const std::string& path) {
   try {
-    return parse_npz(path);
+    const ZipFileReader f(path);
+    std::vector<std::string> keys;
+    for (const ZipEntry& z : read_zip_directory(f, path)) keys.push_back(npz_key(z.name));
+    return keys;
+  } catch (const Error& e) {
+    if (std::string(e.what()).find(path) != std::string::npos) throw;
+    SF_THROW("{}: {}", path, e.what());
+  }
+}
+
+Npz read_npz(const std::string& path, const std::vector<std::string>& skip) {
+  try {
+    return parse_npz(path, skip);
   } catch (const Error& e) {
     // The field readers' bounds errors do not know the file.
     if (std::string(e.what()).find(path) != std::string::npos) throw;
@@ -964,6 +1009,191 @@ const NpyArray& npz_get(const Npz& npz, const std::string& key, const std::strin
              have);
   }
   return it->second;
+}
+
+
+
+// ---- NpzArrayStream ----------------------------------------------------------------------------------------
+
+struct NpzArrayStream::Impl {
+  ZipFileReader file;
+  ZipEntry entry;
+  NpyLayout layout;
+  z_stream zs{};
+  bool inflating = false;
+  std::vector<uint8_t> in;       // deflated input, read kStreamChunk bytes at a time
+  uint64_t consumed = 0;         // compressed bytes read from the file (stored: member bytes read)
+  uint64_t produced = 0;         // member bytes handed out (the .npy header included)
+  uint32_t crc = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
+  int64_t position = 0;          // elements consumed
+  bool finished = false;
+  NpyArray scratch;              // raw elements of one piece, converted by copy_to
+  static constexpr size_t kStreamChunk = size_t(1) << 16;
+
+  Impl(const std::string& path) : file(path) {}
+  ~Impl() {
+    if (inflating) inflateEnd(&zs);
+  }
+
+  // The next n bytes of the member (the data as it is in the file, or inflated).
+  void pull(uint8_t* dst, uint64_t n) {
+    SF_THROW_IF(n > entry.usize - produced, "{}: truncated member: {} more bytes wanted at byte {} of {}", entry.what,
+                n, produced, entry.usize);
+    if (entry.method == 0) {
+      file.read_into(entry.data + consumed, n, dst);
+      consumed += n;
+    } else {
+      uint64_t got = 0;
+      while (got < n) {
+        if (zs.avail_in == 0 && consumed < entry.csize) {
+          const uint64_t k = std::min<uint64_t>(in.size(), entry.csize - consumed);
+          file.read_into(entry.data + consumed, k, in.data());
+          zs.next_in = in.data();
+          zs.avail_in = static_cast<uInt>(k);
+          consumed += k;
+        }
+        zs.next_out = dst + got;
+        zs.avail_out = static_cast<uInt>(std::min<uint64_t>(n - got, uint64_t(1) << 30));
+        const int rc = inflate(&zs, Z_NO_FLUSH);
+        const uint64_t step = static_cast<uint64_t>(zs.next_out - (dst + got));
+        got += step;
+        // The stream's end before the bytes the header promised, no progress, or corrupt data.
+        SF_THROW_IF((rc == Z_STREAM_END && got < n) || (rc != Z_OK && rc != Z_STREAM_END) || (step == 0 && rc == Z_OK &&
+                    zs.avail_in == 0 && consumed >= entry.csize),
+                    "{}: corrupt deflate data (zlib {}, {} of {} bytes)", entry.what, rc, produced + got, entry.usize);
+      }
+    }
+    crc = crc32_of(crc, dst, n);
+    produced += n;
+  }
+
+  bool fortran() const { return layout.fortran && layout.a.shape.size() > 1; }
+
+  // `count` elements into scratch.bytes, in little-endian order.
+  void pull_elements(int64_t count) {
+    SF_THROW_IF(finished, "{}: read after finish()", entry.what);
+    SF_THROW_IF(fortran(), "{}: Fortran-order arrays cannot be read as a stream (read the file whole)", entry.what);
+    SF_THROW_IF(count < 0 || count > layout.a.numel() - position, "{}: elements [{}, {}) asked of {}", entry.what,
+                position, position + count, layout.a.numel());
+    scratch.shape = {count};
+    scratch.bytes.resize(static_cast<size_t>(count) * scratch.itemsize);
+    pull(scratch.bytes.data(), scratch.bytes.size());
+    if (layout.big_endian) swap_bytes(scratch.bytes, scratch.itemsize);
+    position += count;
+  }
+};
+
+NpzArrayStream::NpzArrayStream(const std::string& path, const std::string& key) {
+  try {
+    impl_ = std::make_unique<Impl>(path);
+    Impl& s = *impl_;
+    bool found = false;
+    for (ZipEntry& z : read_zip_directory(s.file, path))
+      if (npz_key(z.name) == key) {
+        s.entry = std::move(z);
+        found = true;
+        break;
+      }
+    SF_THROW_IF(!found, "{}: missing array '{}'", path, key);
+    ZipEntry& z = s.entry;
+    SF_THROW_IF(z.method != 0 && z.method != 8, "{}: unsupported zip compression method {}", z.what, z.method);
+    if (z.method == 0) {
+      SF_THROW_IF(z.usize != z.csize, "{}: corrupt zip member: stored with {} bytes but {} claimed", z.what, z.csize,
+                  z.usize);
+    } else {
+      SF_THROW_IF(z.usize > 1032 * uint64_t(z.csize) + 1024, "{}: corrupt zip member: {} compressed bytes cannot "
+                  "inflate to the {} bytes its header claims", z.what, z.csize, z.usize);
+      SF_THROW_IF(inflateInit2(&s.zs, -MAX_WBITS) != Z_OK, "{}: zlib init failed", z.what);
+      s.inflating = true;
+      s.in.resize(static_cast<size_t>(std::min<uint64_t>(std::max<uint64_t>(z.csize, 1), Impl::kStreamChunk)));
+    }
+    // The .npy header: magic, version and length, then the dictionary.
+    std::vector<uint8_t> head(12);
+    const uint64_t fixed = std::min<uint64_t>(12, z.usize);
+    s.pull(head.data(), fixed);
+    SF_THROW_IF(fixed < 10 || std::memcmp(head.data(), "\x93NUMPY", 6) != 0, "{}: not an .npy array (bad magic)", z.what);
+    const uint64_t hstart = head[6] == 1 ? 10 : 12;
+    const uint64_t hlen = head[6] == 1 ? uint64_t(head[8]) | uint64_t(head[9]) << 8
+                                       : uint64_t(head[8]) | uint64_t(head[9]) << 8 | uint64_t(head[10]) << 16 |
+                                             uint64_t(head[11]) << 24;
+    SF_THROW_IF(hlen > (uint64_t(1) << 20) || hstart + hlen > z.usize || hstart + hlen < fixed, "{}: truncated .npy header ({} bytes, member "
+                "has {})", z.what, hlen, z.usize);
+    head.resize(static_cast<size_t>(hstart + hlen));
+    s.pull(head.data() + fixed, hstart + hlen - fixed);
+    if (is_object_array(head.data(), head.size()))
+      SF_THROW("{}: object arrays (pickled Python objects) are not supported; store plain arrays", z.what);
+    s.layout = parse_npy_header(head.data(), head.size(), z.what, false);
+    SF_THROW_IF(z.usize - s.produced < s.layout.need, "{}: truncated data: shape {} needs {} bytes, member has {}",
+                z.what, s.layout.a.shape_str(), s.layout.need, z.usize - s.produced);
+    s.scratch.dtype = s.layout.a.dtype;
+    s.scratch.itemsize = s.layout.a.itemsize;
+    s.scratch.source = z.what;
+  } catch (const Error& e) {
+    if (std::string(e.what()).find(path) != std::string::npos) throw;
+    SF_THROW("{}: {}", path, e.what());
+  }
+}
+
+NpzArrayStream::~NpzArrayStream() = default;
+
+const NpyArray& NpzArrayStream::header() const { return impl_->layout.a; }
+int64_t NpzArrayStream::position() const { return impl_->position; }
+bool NpzArrayStream::fortran_order() const { return impl_->fortran(); }
+
+void NpzArrayStream::skip(int64_t count) {
+  const int64_t piece = static_cast<int64_t>(Impl::kStreamChunk / impl_->scratch.itemsize) + 1;
+  for (int64_t done = 0; done < count;) {
+    const int64_t n = std::min(piece, count - done);
+    impl_->pull_elements(n);
+    done += n;
+  }
+}
+
+template <class T>
+void NpzArrayStream::read_as(T* out, int64_t count) {
+  SF_THROW_IF(!impl_->scratch.is_numeric(), "{}: string array read as numbers", impl_->entry.what);
+  const int64_t piece = static_cast<int64_t>(Impl::kStreamChunk / impl_->scratch.itemsize) + 1;
+  for (int64_t done = 0; done < count;) {
+    const int64_t n = std::min(piece, count - done);
+    impl_->pull_elements(n);
+    impl_->scratch.copy_to(out + done, 0, n);
+    done += n;
+  }
+}
+
+void NpzArrayStream::read(double* out, int64_t count) { read_as(out, count); }
+void NpzArrayStream::read(float* out, int64_t count) { read_as(out, count); }
+void NpzArrayStream::read(int64_t* out, int64_t count) { read_as(out, count); }
+
+void NpzArrayStream::finish() {
+  Impl& s = *impl_;
+  if (s.finished) return;
+  std::vector<uint8_t> rest(Impl::kStreamChunk);
+  while (s.produced < s.entry.usize) {
+    const uint64_t n = std::min<uint64_t>(rest.size(), s.entry.usize - s.produced);
+    s.pull(rest.data(), n);
+  }
+  if (s.entry.method == 8) {  // the deflate stream must end exactly here
+    uint8_t extra = 0;
+    int rc = Z_OK;
+    for (;;) {
+      if (s.zs.avail_in == 0 && s.consumed < s.entry.csize) {
+        const uint64_t k = std::min<uint64_t>(s.in.size(), s.entry.csize - s.consumed);
+        s.file.read_into(s.entry.data + s.consumed, k, s.in.data());
+        s.zs.next_in = s.in.data();
+        s.zs.avail_in = static_cast<uInt>(k);
+        s.consumed += k;
+      }
+      s.zs.next_out = &extra;
+      s.zs.avail_out = 1;
+      rc = inflate(&s.zs, Z_NO_FLUSH);
+      if (rc != Z_OK || s.zs.avail_out == 0) break;
+    }
+    SF_THROW_IF(rc != Z_STREAM_END || s.zs.avail_out == 0, "{}: corrupt deflate data (zlib {}, more than the {} bytes "
+                "its header claims, or no end)", s.entry.what, rc, s.entry.usize);
+  }
+  SF_THROW_IF(s.crc != s.entry.crc, "{}: CRC mismatch (corrupt file)", s.entry.what);
+  s.finished = true;
 }
 
 }  // namespace skelformer

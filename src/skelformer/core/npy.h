@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -76,8 +77,11 @@ NpyArray read_npy(const std::string& path);
 void write_npy(const std::string& path, const NpyArray& a);
 
 /// Reads every member of an npz (keys without the ".npy" suffix). Pickled object members are skipped (they
-/// cannot be read safely); the plain arrays beside them are returned.
-Npz read_npz(const std::string& path);
+/// cannot be read safely); the plain arrays beside them are returned. Members whose key is in `skip` are neither
+/// read nor checked (a caller streams them with NpzArrayStream).
+Npz read_npz(const std::string& path, const std::vector<std::string>& skip = {});
+/// The keys of an npz's members (names without ".npy"), in directory order, from its directory alone.
+std::vector<std::string> npz_keys(const std::string& path);
 /// Checks that `path` is a well-formed zip whose every member (stored or deflated) matches its CRC-32; throws Error
 /// naming the file and member otherwise. Used before handing a zip-based file to a less careful reader.
 void verify_zip_file(const std::string& path);
@@ -127,6 +131,42 @@ class NpzWriter {
   bool compress_;
   bool committed_ = false;
   std::map<std::string, Member> members_;  // in key order, as write_npz writes an Npz
+};
+
+/// One numeric member of an npz read forward in pieces, never whole: for arrays too large to hold, such as the 2D
+/// keypoints of a long capture. Each stream has its own file handle and, for a deflated member, its own inflate
+/// state (64 kB of input, zlib's 32 kB window), so several streams can read one member at different places (one
+/// per camera of a [C, F, ...] array). skip() and read() move forward through the elements in C order; skipped
+/// elements are inflated and dropped. Elements are converted as NpyArray::copy_to converts them. finish() reads
+/// what is left and checks that the member ends where its header says and matches its CRC-32: a corrupt file is
+/// still an Error, though only once finish() is called, so a caller must not take the data as complete before.
+/// Errors name the file and the member. A Fortran-order array (of more than one dimension) opens, and reading it
+/// is an Error: check fortran_order() and read such a file whole.
+class NpzArrayStream {
+ public:
+  NpzArrayStream(const std::string& path, const std::string& key);
+  ~NpzArrayStream();
+  NpzArrayStream(const NpzArrayStream&) = delete;
+  NpzArrayStream& operator=(const NpzArrayStream&) = delete;
+
+  /// The member's dtype, itemsize and shape (bytes empty).
+  const NpyArray& header() const;
+  /// Elements consumed so far.
+  int64_t position() const;
+  bool fortran_order() const;
+  void skip(int64_t count);
+  /// The next `count` elements into out[0, count) (Error past the end, or for a string array).
+  void read(double* out, int64_t count);
+  void read(float* out, int64_t count);
+  void read(int64_t* out, int64_t count);
+  /// Reads to the end of the member and checks its size and CRC-32 (Error otherwise). Reads are refused after it.
+  void finish();
+
+ private:
+  template <class T>
+  void read_as(T* out, int64_t count);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 /// Looks up `key`; throws Error "<file>: missing array '<key>' (<expected>)" when absent.

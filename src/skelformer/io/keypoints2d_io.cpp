@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include "skelformer/core/check.h"
@@ -362,33 +363,48 @@ View read_csv_file(const std::string& path, const std::vector<std::string>& name
 
 // ---- npz ----------------------------------------------------------------------------------------------------
 
-MultiViewKeypoints2D read_npz_source(const std::string& path) {
-  Npz npz = read_npz(path);
-  const NpyArray& a = npz_get(npz, "keypoints2d", path, "[C, F, P, K, 3]");
+// The shape of `keypoints2d` [C, F, P, K, 3], checked.
+void check_npz_shape(const std::string& path, const NpyArray& a) {
   SF_THROW_IF(a.shape.size() != 5 || a.shape[4] != 3 || !a.is_numeric(), "{}: 'keypoints2d' has shape {}, expected [C, F, P, K, 3]",
               path, a.shape_str());
-  MultiViewKeypoints2D kp;
-  const int64_t cameras = a.shape[0];
-  kp.resize(a.shape[0], a.shape[1], a.shape[2], a.shape[3]);
-  {
-    // Converted as doubles (set_kp judges the score and the range before narrowing) a chunk at a time: no
-    // float64 copy of the whole array (docs/memory.md).
-    const int64_t n = a.numel(), chunk = 3 * 4096;
-    std::vector<double> vals(static_cast<size_t>(std::min(n, chunk)));
-    for (int64_t first = 0; first < n; first += chunk) {
-      const int64_t m = std::min(chunk, n - first);
-      a.copy_to(vals.data(), first, m);
-      for (int64_t i = 0; i < m; i += 3) set_kp(kp.data.data() + first + i, vals[i], vals[i + 1], vals[i + 2]);
-    }
-  }
-  // The file's copy is freed before the smaller arrays are converted (the key stays for the errors' lists).
-  std::vector<uint8_t>().swap(npz.at("keypoints2d").bytes);
+}
+
+// The camera names, layout and fps of the npz (its small members, in `npz`) into `kp`, whose size is set.
+void read_npz_header(const std::string& path, const Npz& npz, MultiViewKeypoints2D& kp) {
+  const int64_t cameras = kp.cameras();
   const NpyArray& names = npz_get(npz, "camera_names", path, "[C] strings");
   kp.camera_names = names.to_strings();
   SF_THROW_IF(static_cast<int64_t>(kp.camera_names.size()) != cameras, "{}: 'camera_names' has {} names for {} cameras",
               path, kp.camera_names.size(), cameras);
   kp.layout = npz_get(npz, "layout", path, "string").to_strings().at(0);
   if (auto it = npz.find("fps"); it != npz.end()) kp.fps = it->second.to_doubles().at(0);
+}
+
+// Keypoints (x, y, score) as the file holds them, n values, into kp data at `out` (set_kp judges each as doubles
+// before narrowing).
+void set_kps(float* out, const double* vals, int64_t n) {
+  for (int64_t i = 0; i < n; i += 3) set_kp(out + i, vals[i], vals[i + 1], vals[i + 2]);
+}
+
+MultiViewKeypoints2D read_npz_source(const std::string& path) {
+  Npz npz = read_npz(path);
+  const NpyArray& a = npz_get(npz, "keypoints2d", path, "[C, F, P, K, 3]");
+  check_npz_shape(path, a);
+  MultiViewKeypoints2D kp;
+  kp.resize(a.shape[0], a.shape[1], a.shape[2], a.shape[3]);
+  {
+    // Converted as doubles a chunk at a time: no float64 copy of the whole array (docs/memory.md).
+    const int64_t n = a.numel(), chunk = 3 * 4096;
+    std::vector<double> vals(static_cast<size_t>(std::min(n, chunk)));
+    for (int64_t first = 0; first < n; first += chunk) {
+      const int64_t m = std::min(chunk, n - first);
+      a.copy_to(vals.data(), first, m);
+      set_kps(kp.data.data() + first, vals.data(), m);
+    }
+  }
+  // The file's copy is freed before the smaller arrays are converted (the key stays for the errors' lists).
+  std::vector<uint8_t>().swap(npz.at("keypoints2d").bytes);
+  read_npz_header(path, npz, kp);
   if (auto it = npz.find("person_ids"); it != npz.end()) {
     const auto ids = it->second.to_ints();
     SF_THROW_IF(ids.size() != kp.person_ids.size(), "{}: 'person_ids' must be [C, F, P]", path);
@@ -396,6 +412,126 @@ MultiViewKeypoints2D read_npz_source(const std::string& path) {
   }
   return kp;
 }
+
+// The project's 2D npz a block of frames at a time. Camera c's frames are one contiguous run of `keypoints2d`
+// [C, F, P, K, 3] (and of `person_ids` [C, F, P]), so each camera has its own stream, moved to its run when
+// opened. The last camera's streams pass every byte of their member, so their finish() checks the CRCs.
+class NpzKeypoints2DBlocks final : public Keypoints2DBlocks {
+ public:
+  NpzKeypoints2DBlocks(const std::string& path, std::unique_ptr<NpzArrayStream> first, bool has_ids,
+                       const std::string& out_layout, double fps)
+      : path_(path), out_layout_(out_layout) {
+    const NpyArray& a = first->header();
+    check_npz_shape(path, a);
+    C_ = a.shape[0];
+    F_ = a.shape[1];
+    P_ = a.shape[2];
+    K_ = a.shape[3];
+    file_.resize(C_, 0, P_, K_);
+    read_npz_header(path, read_npz(path, {"keypoints2d", "person_ids"}), file_);
+    if (fps > 0) file_.fps = fps;
+    header_ = file_;
+    header_.frames = F_;
+    if (file_.layout != out_layout) {
+      header_.layout = out_layout;
+      header_.num_keypoints = get_layout(out_layout).size();
+      layout_map_ = layout_mapping(get_layout(file_.layout), get_layout(out_layout));
+    }
+    const int64_t row = P_ * K_ * 3;
+    keypoints_.push_back(std::move(first));
+    for (int64_t c = 1; c < C_; ++c) {
+      keypoints_.push_back(std::make_unique<NpzArrayStream>(path, "keypoints2d"));
+      keypoints_.back()->skip(c * F_ * row);
+    }
+    if (has_ids) {
+      for (int64_t c = 0; c < C_; ++c) {
+        ids_.push_back(std::make_unique<NpzArrayStream>(path, "person_ids"));
+        if (c == 0)
+          SF_THROW_IF(ids_[0]->header().numel() != C_ * F_ * P_ || !ids_[0]->header().is_numeric(),
+                      "{}: 'person_ids' must be [C, F, P]", path);
+        ids_.back()->skip(c * F_ * P_);
+      }
+    }
+  }
+
+  const MultiViewKeypoints2D& header() const override { return header_; }
+
+  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
+    SF_CHECK(first == next_ && count >= 0 && first + count <= F_);
+    next_ = first + count;
+    MultiViewKeypoints2D& raw = layout_map_.empty() ? block : file_;
+    raw.layout = file_.layout;
+    raw.fps = file_.fps;
+    raw.camera_names = file_.camera_names;
+    raw.resize(C_, count, P_, K_);
+    const int64_t n = count * P_ * K_ * 3;
+    values_.resize(static_cast<size_t>(std::max(n, count * P_)));
+    for (int64_t c = 0; c < C_; ++c) {
+      keypoints_[c]->read(values_.data(), n);
+      set_kps(raw.data.data() + c * n, values_.data(), n);
+      if (ids_.empty()) continue;
+      ids_values_.resize(static_cast<size_t>(count * P_));
+      ids_[c]->read(ids_values_.data(), count * P_);
+      for (int64_t i = 0; i < count * P_; ++i) raw.person_ids[c * count * P_ + i] = static_cast<int32_t>(ids_values_[i]);
+    }
+    raw.validate(fmt::format("{} (frames {}..{})", path_, first, first + count - 1));
+    if (layout_map_.empty()) return;
+    block.layout = out_layout_;
+    block.fps = raw.fps;
+    block.camera_names = raw.camera_names;
+    block.resize(C_, count, P_, static_cast<int64_t>(layout_map_.size()));
+    block.person_ids = raw.person_ids;
+    for (int64_t c = 0; c < C_; ++c)
+      for (int64_t f = 0; f < count; ++f)
+        for (int64_t p = 0; p < P_; ++p)
+          for (size_t k = 0; k < layout_map_.size(); ++k)
+            if (layout_map_[k] >= 0) std::copy_n(raw.at(c, f, p, layout_map_[k]), 3, block.at(c, f, p, int64_t(k)));
+  }
+
+  void finish() override {
+    SF_CHECK(next_ == F_);
+    keypoints_.back()->finish();
+    if (!ids_.empty()) ids_.back()->finish();
+  }
+
+ private:
+  std::string path_, out_layout_;
+  int64_t C_ = 0, F_ = 0, P_ = 0, K_ = 0, next_ = 0;
+  MultiViewKeypoints2D file_, header_;  // file_: the file's layout (and a block in it when re-laid out)
+  std::vector<int> layout_map_;         // output keypoint -> file keypoint (-1 none); empty: same layout
+  std::vector<std::unique_ptr<NpzArrayStream>> keypoints_, ids_;
+  std::vector<double> values_;
+  std::vector<int64_t> ids_values_;
+};
+
+// Sources read whole, handed out a block at a time.
+class MemoryKeypoints2DBlocks final : public Keypoints2DBlocks {
+ public:
+  explicit MemoryKeypoints2DBlocks(MultiViewKeypoints2D kp) : all_(std::move(kp)) {
+    header_ = all_;
+    header_.data.clear();
+    header_.person_ids.clear();
+  }
+  const MultiViewKeypoints2D& header() const override { return header_; }
+  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
+    SF_CHECK(first >= 0 && count >= 0 && first + count <= all_.frames);
+    block.layout = all_.layout;
+    block.fps = all_.fps;
+    block.camera_names = all_.camera_names;
+    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
+    const int64_t row = all_.persons * all_.num_keypoints * 3;
+    for (int64_t c = 0; c < all_.cameras(); ++c) {
+      if (count == 0) break;
+      std::copy_n(all_.at(c, first, 0, 0), count * row, block.at(c, 0, 0, 0));
+      std::copy_n(all_.person_ids.begin() + (c * all_.frames + first) * all_.persons, count * all_.persons,
+                  block.person_ids.begin() + c * count * all_.persons);
+    }
+  }
+  void finish() override {}
+
+ private:
+  MultiViewKeypoints2D all_, header_;
+};
 
 bool has_json_files(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir))
@@ -532,6 +668,27 @@ MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, c
   }
   kp.validate(fmt::format("{}", fmt::join(cams, ", ")));
   return kp;
+}
+
+std::unique_ptr<Keypoints2DBlocks> open_keypoints2d(const std::vector<std::string>& sources,
+                                                    const Keypoints2DReadOptions& opt) {
+  if (sources.size() == 1 && lower(fs::path(sources[0]).extension().string()) == ".npz") {
+    SF_THROW_IF(opt.layout.empty(), "2D keypoints: the layout of the files must be given (e.g. body25b, coco17)");
+    const std::string& path = sources[0];
+    const std::string out_name = opt.output_layout.empty() ? opt.layout : opt.output_layout;
+    get_layout(opt.layout);
+    get_layout(out_name);
+    const std::vector<std::string> keys = npz_keys(path);
+    const bool has = std::find(keys.begin(), keys.end(), "keypoints2d") != keys.end();
+    const bool has_ids = std::find(keys.begin(), keys.end(), "person_ids") != keys.end();
+    if (has) {
+      auto first = std::make_unique<NpzArrayStream>(path, "keypoints2d");
+      const bool fortran = first->fortran_order() || (has_ids && NpzArrayStream(path, "person_ids").fortran_order());
+      if (!fortran) return std::make_unique<NpzKeypoints2DBlocks>(path, std::move(first), has_ids, out_name, opt.fps);
+    }
+    // No keypoints2d (read_keypoints2d names what is missing), or Fortran order: read whole.
+  }
+  return std::make_unique<MemoryKeypoints2DBlocks>(read_keypoints2d(sources, opt));
 }
 
 void write_keypoints2d_npz(const std::string& path, const MultiViewKeypoints2D& kp) {

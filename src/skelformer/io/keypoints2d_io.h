@@ -25,6 +25,7 @@
 // truncated file is an error naming the file, unless `skip_bad_files` turns it into an empty frame (warned).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,14 @@ struct Keypoints2DReadOptions {
 
 /// One entry per camera (or one folder of camera folders, or one npz holding every camera).
 MultiViewKeypoints2D read_keypoints2d(const std::vector<std::string>& sources, const Keypoints2DReadOptions& options);
+
+/// The sources of read_keypoints2d as blocks of frames (keypoints/keypoints2d.h Keypoints2DBlocks), with the same
+/// options, values and errors. The project's 2D npz is streamed from its file: one NpzArrayStream per camera for
+/// `keypoints2d` and for `person_ids`, converted (and re-laid out) a block at a time, so memory does not grow with
+/// the capture's length; its CRC is checked by finish(). Every other source (and an npz in Fortran order) is read
+/// whole by read_keypoints2d and handed out from memory.
+std::unique_ptr<Keypoints2DBlocks> open_keypoints2d(const std::vector<std::string>& sources,
+                                                    const Keypoints2DReadOptions& options);
 
 /// The project's 2D npz (see above), written atomically.
 void write_keypoints2d_npz(const std::string& path, const MultiViewKeypoints2D& kp);

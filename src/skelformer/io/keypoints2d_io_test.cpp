@@ -333,5 +333,141 @@ TEST_F(Keypoints2DIo, Float64NpzIsNarrowedAsDoublesAcrossChunks) {
   EXPECT_EQ(std::memcmp(raw.bytes.data(), v.data(), raw.bytes.size()), 0);
 }
 
+
+// Every frame of open_keypoints2d's blocks, `block` frames at a time, as one MultiViewKeypoints2D.
+MultiViewKeypoints2D read_blocks(const std::vector<std::string>& sources, const Keypoints2DReadOptions& o,
+                                 int64_t block) {
+  const auto in = open_keypoints2d(sources, o);
+  const MultiViewKeypoints2D& h = in->header();
+  EXPECT_TRUE(h.data.empty());
+  MultiViewKeypoints2D all = h;
+  all.resize(h.cameras(), h.frames, h.persons, h.num_keypoints);
+  MultiViewKeypoints2D b;
+  for (int64_t first = 0; first < h.frames; first += block) {
+    const int64_t n = std::min(block, h.frames - first);
+    in->read(first, n, b);
+    EXPECT_EQ(b.frames, n);
+    EXPECT_EQ(b.layout, h.layout);
+    for (int64_t c = 0; c < h.cameras(); ++c)
+      for (int64_t f = 0; f < n; ++f)
+        for (int64_t p = 0; p < h.persons; ++p) {
+          std::copy_n(b.at(c, f, p, 0), 3 * h.num_keypoints, all.at(c, first + f, p, 0));
+          all.person_id(c, first + f, p) = b.person_id(c, f, p);
+        }
+  }
+  in->finish();
+  return all;
+}
+
+void expect_same_keypoints(const MultiViewKeypoints2D& a, const MultiViewKeypoints2D& b) {
+  EXPECT_EQ(a.layout, b.layout);
+  EXPECT_EQ(a.fps, b.fps);
+  EXPECT_EQ(a.camera_names, b.camera_names);
+  EXPECT_EQ(a.frames, b.frames);
+  EXPECT_EQ(a.persons, b.persons);
+  EXPECT_EQ(a.num_keypoints, b.num_keypoints);
+  ASSERT_EQ(a.data.size(), b.data.size());
+  EXPECT_EQ(std::memcmp(a.data.data(), b.data.data(), 4 * a.data.size()), 0);  // NaN coordinates alike
+  EXPECT_EQ(a.person_ids, b.person_ids);
+}
+
+// The npz streamed a block of frames at a time gives what the whole read gives: values judged as doubles, person
+// ids, a layout conversion, the fps option; the other sources come from memory the same way.
+TEST_F(Keypoints2DIo, BlocksOfAnNpzGiveTheWholeRead) {
+  const int64_t C = 3, F = 50, P = 2, K = 17;
+  std::vector<double> v(static_cast<size_t>(C * F * P * K * 3));
+  std::vector<int64_t> ids(static_cast<size_t>(C * F * P));
+  for (size_t j = 0; j < v.size(); j += 3) {
+    v[j] = double(j % 977) + 0.25;
+    v[j + 1] = double(j % 311) * 0.5;
+    v[j + 2] = j % 7 == 0 ? 0.0 : j % 11 == 0 ? 3.0 : 0.05 * double(j % 19);  // missing, clamped, kept
+  }
+  v[3 * 100] = 1e300;                      // beyond float's range: missing
+  v[v.size() - 1] = std::nan("");          // the very last score
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = int64_t(i % 5) - 1;
+  const std::string p = (dir_ / "blocks.npz").string();
+  {
+    NpzWriter w(p);
+    w.add_view("keypoints2d", v, {C, F, P, K, 3});
+    w.add_view("person_ids", ids, {C, F, P});
+    w.add("camera_names", NpyArray::from_strings({"a", "b", "c"}));
+    w.add("layout", NpyArray::scalar_string("coco17"));
+    w.add("fps", NpyArray::scalar_double(25));
+    w.commit();
+  }
+  Keypoints2DReadOptions o;
+  o.layout = "coco17";
+  for (const std::string out : {"", "h36m17"})
+    for (double fps : {0.0, 60.0})
+      for (int64_t block : {1, 9, 1000}) {
+        SCOPED_TRACE(fmt::format("output layout '{}' fps {} block {}", out, fps, block));
+        o.output_layout = out;
+        o.fps = fps;
+        expect_same_keypoints(read_keypoints2d({p}, o), read_blocks({p}, o, block));
+      }
+  // Without person ids.
+  {
+    NpzWriter w(p);
+    w.add_view("keypoints2d", v, {C, F, P, K, 3});
+    w.add("camera_names", NpyArray::from_strings({"a", "b", "c"}));
+    w.add("layout", NpyArray::scalar_string("coco17"));
+    w.commit();
+  }
+  o = {};
+  o.layout = "coco17";
+  expect_same_keypoints(read_keypoints2d({p}, o), read_blocks({p}, o, 16));
+  // OpenPose folders: read whole, handed out in blocks.
+  openpose_capture(2, 5, 2);
+  o.layout = "body25";
+  expect_same_keypoints(read_keypoints2d({(dir_ / "pose").string()}, o), read_blocks({(dir_ / "pose").string()}, o, 2));
+}
+
+// A corrupt member is refused by the streaming reader too, naming the file: a changed byte late in the deflated
+// keypoints makes zlib's error or the CRC, which finish() checks after the last block.
+TEST_F(Keypoints2DIo, BlocksOfACorruptNpzAreRefused) {
+  MultiViewKeypoints2D kp;
+  kp.resize(4, 400, 1, 17);
+  kp.layout = "coco17";
+  kp.camera_names = {"a", "b", "c", "d"};
+  for (size_t i = 0; i < kp.data.size(); i += 3) {
+    kp.data[i] = float(i % 1013);
+    kp.data[i + 1] = float(i % 769);
+    kp.data[i + 2] = 0.8f;
+  }
+  const std::string p = (dir_ / "bad.npz").string();
+  write_keypoints2d_npz(p, kp);
+  std::string z;
+  {
+    std::ifstream in(p, std::ios::binary);
+    z.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const size_t central = z.rfind("keypoints2d.npy") - 46;
+  uint32_t csize, loff;
+  std::memcpy(&csize, z.data() + central + 20, 4);
+  std::memcpy(&loff, z.data() + central + 42, 4);
+  z[loff + 30 + 15 + csize - 300] ^= 0x5a;
+  std::ofstream(p, std::ios::binary) << z;
+  Keypoints2DReadOptions o;
+  o.layout = "coco17";
+  try {
+    read_blocks({p}, o, 64);
+    ADD_FAILURE() << "a corrupt npz was read";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(p + ":keypoints2d.npy"), std::string::npos) << e.what();
+  }
+  // A file without the keypoints: read_keypoints2d's error, naming the missing array.
+  {
+    NpzWriter w(p);
+    w.add("layout", NpyArray::scalar_string("coco17"));
+    w.commit();
+  }
+  try {
+    open_keypoints2d({p}, o);
+    ADD_FAILURE() << "an npz without keypoints2d was opened";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("missing array 'keypoints2d'"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace skelformer

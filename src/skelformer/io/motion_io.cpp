@@ -164,9 +164,15 @@ void add_tensor(NpzWriter& w, const std::string& key, const at::Tensor& t, at::S
 }
 }  // namespace
 
-void write_amass_npz(const std::string& path, const MotionSequence& m) {
+void write_amass_npz(const std::string& path, const MotionSequence& m, Npz extra) {
   m.validate(path);
+  static const char* const kOwn[] = {"poses", "root_orient", "pose_body", "trans", "betas", "mocap_framerate",
+                                     "gender", "betas_per_frame", "joints", "vertices", "keypoint_error"};
+  for (const auto& [key, a] : extra)
+    for (const char* own : kOwn)
+      SF_THROW_IF(key == own, "{}: extra array '{}' is one of the motion's own", path, key);
   NpzWriter npz(path);
+  for (auto& [key, a] : extra) npz.add(key, std::move(a));
   if (m.has_finger_poses) {
     add_tensor(npz, "poses", m.poses, torch::kDouble);
   } else {

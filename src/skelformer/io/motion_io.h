@@ -26,6 +26,8 @@
 #include <limits>
 #include <string>
 
+#include "skelformer/core/npy.h"
+
 namespace skelformer {
 
 struct MotionSequence {
@@ -54,8 +56,9 @@ struct MotionSequence {
 
 /// Reads an AMASS npz (see above); errors name the file and the member.
 MotionSequence read_amass_npz(const std::string& path);
-/// Writes the sequence (validated first) atomically.
-void write_amass_npz(const std::string& path, const MotionSequence& m);
+/// Writes the sequence (validated first) atomically, with the `extra` arrays beside its own (a key the sequence
+/// writes itself is an Error).
+void write_amass_npz(const std::string& path, const MotionSequence& m, Npz extra = {});
 
 /// Converts axis-angle pose rows to SMPL+H: [F, 72 | 156 | 165] -> [F, 156] float64 (body.h's convert_poses).
 /// `what` names the source.

@@ -46,6 +46,23 @@ struct MultiViewKeypoints2D {
 /// (NaN, NaN, 0). Throws Error when either layout is unknown.
 MultiViewKeypoints2D convert_layout(const MultiViewKeypoints2D& in, const std::string& to_layout);
 
+/// Multi-view 2D keypoints handed out a block of frames at a time, in frame order: what the triangulation reads,
+/// so that a capture too long to hold is never held (io/keypoints2d_io.h `open_keypoints2d` streams the project's
+/// 2D npz from its file).
+class Keypoints2DBlocks {
+ public:
+  virtual ~Keypoints2DBlocks() = default;
+  /// layout, fps, camera_names, frames, persons and num_keypoints of the whole capture; data and person_ids empty.
+  virtual const MultiViewKeypoints2D& header() const = 0;
+  /// Frames [first, first + count) into `block`, a MultiViewKeypoints2D of `count` frames with the header's
+  /// cameras, persons and keypoints, validated (Error naming the source and the frames). Forward only: `first` is
+  /// the end of the previous block (0 at the start).
+  virtual void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) = 0;
+  /// After the last block: the source's checks of its end (a file's CRC); Error when they fail. The blocks read
+  /// are complete only once this returns.
+  virtual void finish() = 0;
+};
+
 struct KeypointAgreement {
   int keypoint = 0;       // index in the layout
   int64_t pairs = 0;      // (camera, frame) pairs where both have the keypoint with score > min_score

@@ -106,6 +106,7 @@ ExportFrame capture_export_frame(const CaptureScene& scene) {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr int64_t kForwardBatch = 1024;  // frames per forward pass for the motion's joints
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 double quantile(std::vector<double> v, double q) {
@@ -141,8 +142,9 @@ void commit_folder(const std::string& partial, const std::string& dir) {
 }
 
 // What an interrupted run (killed, power lost) leaves besides complete files: the temporaries of the atomic
-// writes (`<output>.tmp.<pid>`), motion.npz's staging file and the folders still being written. None is an
-// output; each is removed before a run starts, whatever stage it starts from.
+// writes (`<output>.tmp.<pid>`), the folders still being written, and the staging file `motion.npz.staged.npz`
+// that versions before 2026-12-18 wrote motion.npz through. None is an output; each is removed before a run
+// starts, whatever stage it starts from.
 void remove_interrupted_leftovers(const CapturePaths& P) {
   std::vector<std::string> names;
   for (const auto& p : {P.keypoints2d, P.keypoints3d, P.trc, P.motion, P.bvh, P.glb, P.summary})
@@ -179,24 +181,15 @@ NpyArray uint8_array(const std::vector<uint8_t>& v) {
 
 // motion.npz: the IK results npz plus `valid` and `frame_issue`, in one atomic write.
 void write_motion_npz(const std::string& path, const MotionSequence& m, const std::vector<FrameIssue>& issues) {
-  const std::string staged = path + ".staged.npz";
-  struct Cleanup {
-    std::string p;
-    ~Cleanup() {
-      std::error_code ec;
-      fs::remove(p, ec);
-    }
-  } cleanup{staged};
-  write_amass_npz(staged, m);
-  Npz npz = read_npz(staged);
   std::vector<uint8_t> valid, codes;
   for (FrameIssue i : issues) {
     valid.push_back(i == FrameIssue::kNone ? 1 : 0);
     codes.push_back(static_cast<uint8_t>(i));
   }
-  npz["valid"] = uint8_array(valid);
-  npz["frame_issue"] = uint8_array(codes);
-  write_npz(path, npz);
+  Npz extra;
+  extra["valid"] = uint8_array(valid);
+  extra["frame_issue"] = uint8_array(codes);
+  write_amass_npz(path, m, std::move(extra));
 }
 
 std::vector<FrameIssue> read_frame_issues(const std::string& path, int64_t frames) {
@@ -373,13 +366,17 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     write_keypoints2d_npz(P.keypoints2d, kp2);
     stage_at(0).ran = true;
     stage_at(0).seconds = since(t0);
-  } else if (from == CaptureStage::kTriangulate) {
+  }
+  // --from triangulate: the stage's keypoints2d.npz is streamed a block of frames at a time (docs/memory.md).
+  std::unique_ptr<Keypoints2DBlocks> blocks;
+  if (from == CaptureStage::kTriangulate) {
     Keypoints2DReadOptions ro;
     ro.layout = npz_layout(P.keypoints2d);
     ro.fps = opt.fps;
-    kp2 = read_keypoints2d({P.keypoints2d}, ro);
-    if (!(kp2.fps > 0)) kp2.fps = 30;
+    blocks = open_keypoints2d({P.keypoints2d}, ro);
   }
+  const MultiViewKeypoints2D& kp2_header = blocks ? blocks->header() : kp2;
+  const double fps2 = kp2_header.fps > 0 ? kp2_header.fps : 30;
 
   // ---- triangulate ----
   Keypoints3D k3;
@@ -389,20 +386,24 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     ps.max_persons = 1;
     TriangulationResult tr;
     try {
-      tr = triangulate_sequence(cameras, kp2, opt.triangulation, ps, true);
+      tr = blocks ? triangulate_sequence(cameras, *blocks, opt.triangulation, ps, true)
+                  : triangulate_sequence(cameras, kp2, opt.triangulation, ps, true);
     } catch (const Error& e) {  // e.g. cameras that do not match the 2D views: name both inputs
-      SF_THROW("{} with the 2D keypoints of {}: {}", opt.calibration, source_2d, e.what());
+      const std::string m = e.what();
+      if (blocks && m.find(P.keypoints2d) != std::string::npos) throw;  // the 2D file's own error (a corrupt block)
+      SF_THROW("{} with the 2D keypoints of {}: {}", opt.calibration, source_2d, m);
     }
     if (tr.persons.empty()) {  // nobody in any frame: an all-missing sequence, so the error names the frames
-      k3.layout = kp2.layout;
-      k3.frames = kp2.frames;
-      k3.num_keypoints = kp2.num_keypoints;
+      k3.layout = kp2_header.layout;
+      k3.frames = kp2_header.frames;
+      k3.num_keypoints = kp2_header.num_keypoints;
       k3.keypoints.assign(static_cast<size_t>(k3.frames * k3.num_keypoints * 3), NAN);
       k3.confidence.assign(static_cast<size_t>(k3.frames * k3.num_keypoints), 0.f);
     } else {
       k3 = std::move(tr.persons[0]);
     }
-    k3.fps = kp2.fps;
+    k3.fps = fps2;
+    blocks.reset();
     kp2 = MultiViewKeypoints2D();  // not needed past here: a long capture need not hold it through the solve
     stage_at(1).ran = true;
     stage_at(1).seconds = since(t0);
@@ -495,7 +496,15 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
     ForwardOptions fo;
     fo.vertices = false;
     const at::Tensor betas = r.betas.to(torch::kDouble);
-    motion.joints = forward_axis_angle(the_body(), poses, betas, trans, fo).joints.to(torch::kFloat);
+    // The joints a block of frames at a time, written into the result: the forward pass's workspace grows with
+    // its batch (rest joints and transforms per frame), so over every frame at once it would be the peak of a long
+    // capture (docs/memory.md). Each frame's joints are those of the whole batch.
+    for (int64_t a = 0; a < F; a += kForwardBatch) {
+      const int64_t n = std::min(kForwardBatch, F - a);
+      const at::Tensor j = forward_axis_angle(the_body(), poses.narrow(0, a, n), betas, trans.narrow(0, a, n), fo).joints;
+      if (!motion.joints.defined()) motion.joints = torch::empty({F, j.size(1), 3}, torch::kFloat);
+      motion.joints.narrow(0, a, n).copy_(j);
+    }
     motion.poses = poses;
     motion.trans = trans;
     motion.betas = betas;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <functional>
 #include <map>
@@ -11,6 +12,7 @@
 
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
+#include "skelformer/core/quantile_histogram.h"
 
 namespace skelformer {
 
@@ -107,13 +109,6 @@ std::vector<int> match_tracks(const std::vector<Track>& tracks, const std::vecto
   return best;
 }
 
-double percentile(std::vector<float> v, double q) {
-  if (v.empty()) return kNaN;
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * v.size())) - (q > 0 ? 1 : 0));
-  std::nth_element(v.begin(), v.begin() + i, v.end());
-  return v[i];
-}
-
 }  // namespace
 
 std::vector<int> match_cameras(const std::vector<std::string>& cams, const std::vector<std::string>& views) {
@@ -154,10 +149,17 @@ std::vector<int> match_cameras(const std::vector<std::string>& cams, const std::
   return m;
 }
 
-TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, const MultiViewKeypoints2D& input,
-                                         const TriangulationOptions& options, const PersonSelectionOptions& sel,
-                                         bool progress) {
-  input.validate("2D keypoints");
+namespace {
+
+// The observations of frame f: the keypoints that hold it and its index in them. Called with f = 0, 1, 2, ...
+using FrameSource = std::function<std::pair<const MultiViewKeypoints2D*, int64_t>(int64_t f)>;
+
+// One pass over the frames: person selection, tracking, and the triangulation of every output person's keypoints
+// in the frame, so that no frame is needed twice (a long capture is read once, a block at a time). `input` is the
+// capture's header (sizes, names); `source` gives the frames.
+TriangulationResult triangulate_frames(const std::vector<Camera>& cameras, const MultiViewKeypoints2D& input,
+                                       const FrameSource& source, const TriangulationOptions& options,
+                                       const PersonSelectionOptions& sel, bool progress) {
   SF_THROW_IF(cameras.empty(), "triangulation: no cameras");
   std::vector<std::string> cam_names;
   for (const auto& c : cameras) {
@@ -169,10 +171,8 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
   const int64_t F = input.frames, K = input.num_keypoints;
 
   const auto t0 = std::chrono::steady_clock::now();
-  // With undistortion, a frame's observations are undistorted into a one-frame buffer [C, 1, P, K, 3] whenever a
-  // pass reads that frame (person selection, then the triangulation of each output person), instead of into a
-  // copy of the whole capture: memory stays one frame whatever the length (docs/memory.md). The arithmetic per
-  // observation is the same, so the result is too.
+  // With undistortion, a frame's observations are undistorted into a one-frame buffer [C, 1, P, K, 3]: memory
+  // stays one frame whatever the length (docs/memory.md).
   MultiViewKeypoints2D undistorted;
   if (options.undistort) {
     undistorted.resize(input.cameras(), 1, input.persons, K);
@@ -180,14 +180,12 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
     undistorted.layout = input.layout;
     undistorted.fps = input.fps;
   }
-  int64_t undistorted_frame = -1;
-  // The observations of frame f: (keypoints, frame index in them).
   auto frame_view = [&](int64_t f) -> std::pair<const MultiViewKeypoints2D*, int64_t> {
-    if (!options.undistort) return {&input, f};
-    if (undistorted_frame == f) return {&undistorted, 0};
+    const auto [src, sf] = source(f);
+    if (!options.undistort) return {src, sf};
     for (int64_t v = 0; v < input.cameras(); ++v) {
-      std::copy(input.at(v, f, 0, 0), input.at(v, f, 0, 0) + input.persons * K * 3, undistorted.at(v, 0, 0, 0));
-      for (int64_t p = 0; p < input.persons; ++p) undistorted.person_id(v, 0, p) = input.person_id(v, f, p);
+      std::copy(src->at(v, sf, 0, 0), src->at(v, sf, 0, 0) + input.persons * K * 3, undistorted.at(v, 0, 0, 0));
+      for (int64_t p = 0; p < input.persons; ++p) undistorted.person_id(v, 0, p) = src->person_id(v, sf, p);
     }
     for (int c = 0; c < C; ++c) {
       if (!cameras[c].has_distortion()) continue;
@@ -205,18 +203,37 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
           o[1] = static_cast<float>(u.y());
         }
     }
-    undistorted_frame = f;
     return {&undistorted, 0};
   };
 
   const PointTriangulator tri(cameras, options);
   TriangulationResult res;
-  const int max_out = sel.max_persons;
+  const int max_out = sel.max_persons;  // 0: every track
   PersonSelectionOptions find_all = sel;
   find_all.max_persons = input.persons > 1 ? 0 : 1;  // find everyone, then keep the tracked first max_out
+  // Output person n is track n: its arrays are made when the track first appears (missing before).
+  auto add_output = [&] {
+    Keypoints3D out;
+    out.layout = input.layout;
+    out.fps = input.fps;
+    out.frames = F;
+    out.num_keypoints = K;
+    out.keypoints.assign(static_cast<size_t>(F * K * 3), std::numeric_limits<float>::quiet_NaN());
+    out.confidence.assign(static_cast<size_t>(F * K), 0.f);
+    out.reprojection_error.assign(static_cast<size_t>(F * K), std::numeric_limits<float>::quiet_NaN());
+    out.views_used.assign(static_cast<size_t>(F * K), 0);
+    out.camera_names = cam_names;
+    res.persons.push_back(std::move(out));
+    res.selection.emplace_back(static_cast<size_t>(C * F), -1);
+  };
 
   std::vector<Track> tracks;
-  std::vector<std::vector<int>> track_slots;  // [track][F * C], filled per frame
+  std::vector<QuantileHistogram> errors(C);
+  std::vector<double> error_sums(C, 0.0);
+  res.summary.cameras.resize(C);
+  for (int c = 0; c < C; ++c) res.summary.cameras[c].name = cameras[c].name;
+  std::vector<float> obs(static_cast<size_t>(C * 3));
+  double err_sum = 0;
   std::unique_ptr<Progress> bar;
   if (progress) bar = std::make_unique<Progress>("triangulate", F, "frames");
   for (int64_t f = 0; f < F; ++f) {
@@ -230,42 +247,23 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
       int t = match[i];
       if (t < 0) {
         tracks.push_back({});
-        track_slots.emplace_back(static_cast<size_t>(F * C), -1);
         t = static_cast<int>(tracks.size()) - 1;
       }
       for (int64_t k = 0; k < static_cast<int64_t>(persons[i].joints.size()); ++k) {
         if (tracks[t].last.empty()) tracks[t].last.assign(K, Eigen::Vector3d::Constant(kNaN));
         if (persons[i].joints[k].allFinite()) tracks[t].last[k] = persons[i].joints[k];
       }
-      for (int c = 0; c < C; ++c) track_slots[t][f * C + c] = persons[i].slot[c];
+      if (max_out != 0 && t >= max_out) continue;
+      while (static_cast<int>(res.persons.size()) <= t) add_output();
+      for (int c = 0; c < C; ++c) res.selection[t][c * F + f] = persons[i].slot[c];
     }
-    if (bar) bar->advance(1, fmt::format("{} persons", persons.size()));
-  }
-  if (bar) bar->finish();
-
-  const int n_out = max_out == 0 ? static_cast<int>(tracks.size()) : max_out;
-  std::vector<std::vector<float>> errors(C);
-  res.summary.cameras.resize(C);
-  for (int c = 0; c < C; ++c) res.summary.cameras[c].name = cameras[c].name;
-  std::vector<float> obs(static_cast<size_t>(C * 3));
-  double err_sum = 0;
-  for (int n = 0; n < n_out; ++n) {
-    Keypoints3D out;
-    out.layout = input.layout;
-    out.fps = input.fps;
-    out.frames = F;
-    out.num_keypoints = K;
-    out.keypoints.assign(static_cast<size_t>(F * K * 3), std::numeric_limits<float>::quiet_NaN());
-    out.confidence.assign(static_cast<size_t>(F * K), 0.f);
-    out.reprojection_error.assign(static_cast<size_t>(F * K), std::numeric_limits<float>::quiet_NaN());
-    out.views_used.assign(static_cast<size_t>(F * K), 0);
-    out.camera_names = cam_names;
-    std::vector<int32_t> slots(static_cast<size_t>(C * F), -1);
-    if (n < static_cast<int>(tracks.size()))
-      for (int64_t f = 0; f < F; ++f)
-        for (int c = 0; c < C; ++c) slots[c * F + f] = track_slots[n][f * C + c];
-    for (int64_t f = 0; f < F; ++f) {
-      const auto [kp, kf] = frame_view(f);
+    // The output persons' keypoints in this frame (a person no view holds in it stays missing).
+    for (size_t n = 0; n < res.persons.size(); ++n) {
+      const std::vector<int32_t>& slots = res.selection[n];
+      bool seen = false;
+      for (int c = 0; c < C; ++c) seen = seen || slots[c * F + f] >= 0;
+      if (!seen) continue;
+      Keypoints3D& out = res.persons[n];
       for (int64_t k = 0; k < K; ++k) {
         for (int c = 0; c < C; ++c) {
           const int s = slots[c * F + f];
@@ -281,14 +279,15 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
           }
         }
         const PointEstimate e = tri.triangulate(obs.data(), 3);
-        ++res.summary.points;
         for (int c = 0; c < C; ++c) {
           if (!(e.usable >> c & 1)) continue;
           auto& st = res.summary.cameras[c];
           ++st.usable;
           if (e.valid && (e.views >> c & 1)) {
             ++st.used;
-            errors[c].push_back(static_cast<float>(tri.view_error(obs.data(), 3, c, e.X)));
+            const float err = static_cast<float>(tri.view_error(obs.data(), 3, c, e.X));
+            errors[c].add(err);
+            error_sums[c] += err;
           } else {
             ++st.dropped;
           }
@@ -303,24 +302,59 @@ TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, con
         out.views_used[i] = static_cast<int32_t>(e.views);
       }
     }
-    res.persons.push_back(std::move(out));
-    res.selection.push_back(std::move(slots));
+    if (bar) bar->advance(1, fmt::format("{} persons", persons.size()));
   }
+  if (bar) bar->finish();
+  // Outputs asked for but never seen: all missing.
+  if (max_out != 0)
+    while (static_cast<int>(res.persons.size()) < max_out) add_output();
+
+  const int n_out = static_cast<int>(res.persons.size());
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   auto& s = res.summary;
   s.frames = F;
   s.persons = n_out;
   s.keypoints = K;
+  s.points = n_out * F * K;
   s.mean_error_px = s.points_valid ? err_sum / s.points_valid : kNaN;
   s.seconds = secs;
   s.keypoints_per_second = secs > 0 ? s.points / secs : 0;
   for (int c = 0; c < C; ++c) {
     auto& st = s.cameras[c];
-    double sum = 0;
-    for (float e : errors[c]) sum += e;
-    st.mean_error_px = errors[c].empty() ? kNaN : sum / errors[c].size();
-    st.p95_error_px = percentile(errors[c], 0.95);
+    st.mean_error_px = st.used == 0 ? kNaN : error_sums[c] / st.used;
+    st.p95_error_px = errors[c].quantile(0.95);
   }
+  return res;
+}
+
+}  // namespace
+
+TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, const MultiViewKeypoints2D& input,
+                                         const TriangulationOptions& options, const PersonSelectionOptions& sel,
+                                         bool progress) {
+  input.validate("2D keypoints");
+  return triangulate_frames(cameras, input, [&](int64_t f) { return std::make_pair(&input, f); }, options, sel,
+                            progress);
+}
+
+TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, Keypoints2DBlocks& input,
+                                         const TriangulationOptions& options, const PersonSelectionOptions& sel,
+                                         bool progress, int64_t block_frames) {
+  SF_THROW_IF(block_frames < 1, "triangulation: block of {} frames", block_frames);
+  const MultiViewKeypoints2D& header = input.header();
+  MultiViewKeypoints2D block;
+  int64_t block_first = 0;
+  block.frames = 0;
+  const FrameSource source = [&](int64_t f) {
+    if (f >= block_first + block.frames) {
+      block_first += block.frames;
+      SF_CHECK(f == block_first);
+      input.read(block_first, std::min(block_frames, header.frames - block_first), block);
+    }
+    return std::make_pair(static_cast<const MultiViewKeypoints2D*>(&block), f - block_first);
+  };
+  TriangulationResult res = triangulate_frames(cameras, header, source, options, sel, progress);
+  input.finish();  // the blocks read are complete only now (a file's CRC)
   return res;
 }
 

@@ -31,7 +31,9 @@ struct CameraStats {
   int64_t usable = 0;   // observations with score >= threshold (for the selected persons)
   int64_t used = 0;     // of them, used in a valid 3D point
   int64_t dropped = 0;  // usable but rejected by the view selection (or in a rejected point)
-  double mean_error_px = 0, p95_error_px = 0;  // reprojection error of the valid points in this view
+  // Reprojection error of the valid points in this view: the mean, and the 95th percentile to within 0.03 %
+  // (counted in bins, so the memory does not grow with the number of points).
+  double mean_error_px = 0, p95_error_px = 0;
 };
 
 struct TriangulationSummary {
@@ -45,15 +47,24 @@ struct TriangulationSummary {
 
 struct TriangulationResult {
   std::vector<Keypoints3D> persons;              // one per output person (tracked identity), each [F, K]
-  std::vector<std::vector<int32_t>> selection;   // [person][C * F]: the 2D slot used per view and frame, -1 none
+  std::vector<std::vector<int32_t>> selection;   // [person][C * F], camera-major: the 2D slot used per view and
+                                                 // frame, -1 none
   TriangulationSummary summary;
 };
 
 /// `cameras` in calibration order; the result's views_used bits refer to that order. Shows a Progress bar
-/// ("triangulate", frames) when `progress` is true.
+/// ("triangulate", frames) when `progress` is true. One pass over the frames: each frame's persons are selected,
+/// tracked and triangulated before the next frame is looked at.
 TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, const MultiViewKeypoints2D& keypoints,
                                          const TriangulationOptions& options,
                                          const PersonSelectionOptions& selection = {}, bool progress = false);
+/// The same from 2D keypoints read `block_frames` frames at a time (a long capture streamed from its file, see
+/// io/keypoints2d_io.h open_keypoints2d): memory holds one block of the input, whatever its length, besides the
+/// outputs. The result is the same as from the whole input in memory. Calls keypoints.finish() at the end, so a
+/// source's late error (a CRC) is thrown before any result is returned.
+TriangulationResult triangulate_sequence(const std::vector<Camera>& cameras, Keypoints2DBlocks& keypoints,
+                                         const TriangulationOptions& options, const PersonSelectionOptions& selection,
+                                         bool progress, int64_t block_frames = 256);
 
 /// Multi-line human-readable summary (frames, % triangulated, per camera mean / p95 error and views dropped).
 std::string format_summary(const TriangulationSummary& s);

@@ -4,6 +4,7 @@
 #include <Eigen/SVD>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "skelformer/core/check.h"
@@ -372,6 +373,117 @@ TEST(Sequence, FormatSummaryMentionsEveryCamera) {
   EXPECT_NE(t.find("90.0%"), std::string::npos) << t;
   EXPECT_NE(t.find("cam_a"), std::string::npos);
   EXPECT_NE(t.find("cam_b"), std::string::npos);
+}
+
+
+// Keypoints2DBlocks over keypoints in memory, checking that the triangulation reads forward and finishes.
+class MemoryBlocks : public Keypoints2DBlocks {
+ public:
+  explicit MemoryBlocks(const MultiViewKeypoints2D& all) : all_(all), header_(all) {
+    header_.data.clear();
+    header_.person_ids.clear();
+  }
+  const MultiViewKeypoints2D& header() const override { return header_; }
+  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
+    EXPECT_EQ(first, next_);
+    EXPECT_FALSE(finished);
+    next_ = first + count;
+    block = header_;
+    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
+    for (int64_t c = 0; c < all_.cameras(); ++c)
+      for (int64_t f = 0; f < count; ++f)
+        for (int64_t p = 0; p < all_.persons; ++p) {
+          std::copy_n(all_.at(c, first + f, p, 0), 3 * all_.num_keypoints, block.at(c, f, p, 0));
+          block.person_id(c, f, p) = all_.person_id(c, first + f, p);
+        }
+    ++blocks;
+  }
+  void finish() override {
+    EXPECT_EQ(next_, all_.frames);
+    finished = true;
+    if (fail_at_finish) throw Error("blocks.npz: CRC mismatch (corrupt file)");
+  }
+  int blocks = 0;
+  bool finished = false, fail_at_finish = false;
+
+ private:
+  const MultiViewKeypoints2D& all_;
+  MultiViewKeypoints2D header_;
+  int64_t next_ = 0;
+};
+
+void expect_same_result(const TriangulationResult& a, const TriangulationResult& b) {
+  ASSERT_EQ(a.persons.size(), b.persons.size());
+  for (size_t n = 0; n < a.persons.size(); ++n) {
+    const Keypoints3D &x = a.persons[n], &y = b.persons[n];
+    EXPECT_EQ(std::memcmp(x.keypoints.data(), y.keypoints.data(), 4 * x.keypoints.size()), 0);  // NaN == NaN
+    EXPECT_EQ(x.confidence, y.confidence);
+    EXPECT_EQ(std::memcmp(x.reprojection_error.data(), y.reprojection_error.data(), 4 * x.reprojection_error.size()), 0);
+    EXPECT_EQ(x.views_used, y.views_used);
+    EXPECT_EQ(a.selection[n], b.selection[n]);
+  }
+  EXPECT_EQ(a.summary.points, b.summary.points);
+  EXPECT_EQ(a.summary.points_valid, b.summary.points_valid);
+  EXPECT_EQ(a.summary.mean_error_px, b.summary.mean_error_px);
+  for (size_t c = 0; c < a.summary.cameras.size(); ++c) {
+    EXPECT_EQ(a.summary.cameras[c].used, b.summary.cameras[c].used);
+    EXPECT_EQ(a.summary.cameras[c].dropped, b.summary.cameras[c].dropped);
+    EXPECT_EQ(a.summary.cameras[c].p95_error_px, b.summary.cameras[c].p95_error_px);
+  }
+}
+
+// A long input read in blocks gives the result of the whole input, whatever the block size: persons who come and
+// go, a distractor, noise, a wrong view, with and without undistortion, one output or every track.
+TEST(Sequence, BlocksOfFramesGiveTheResultOfTheWholeInput) {
+  const auto cams = ring(4, true);
+  const int64_t F = 40, P = 3;
+  MultiViewKeypoints2D kp;
+  kp.resize(4, F, P, 17);
+  kp.layout = "coco17";
+  kp.fps = 50;
+  for (int c = 0; c < 4; ++c) kp.camera_names[c] = cams[c].name;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> px(0.0, 1.5);
+  for (int64_t f = 0; f < F; ++f)
+    for (int c = 0; c < 4; ++c) {
+      int slot = 0;
+      put(kp, cams, f, slot++, c, skeleton(Eigen::Vector3d(-0.5 + 0.01 * f, 0, 0.2), 0.0));
+      if (f >= 10 && f < 30 && c != 3) put(kp, cams, f, slot++, c, skeleton(Eigen::Vector3d(0.6, 0.02 * f, 0.2), 1.0));
+      if (f >= 25 && c < 2) put(kp, cams, f, slot++, c, skeleton(Eigen::Vector3d(0.1, 0.9, 0.2), 2.0));
+      for (int64_t p = 0; p < slot; ++p) {
+        kp.person_id(c, f, p) = static_cast<int32_t>(p);
+        for (int k = 0; k < 17; ++k) {
+          float* d = kp.at(c, f, p, k);
+          d[0] += static_cast<float>(px(rng));
+          d[1] += static_cast<float>(px(rng));
+          if ((f + k + c) % 13 == 0) d[0] += 80.f;  // a wrong view now and then
+        }
+      }
+    }
+  for (bool undistort : {false, true})
+    for (int persons : {1, 0}) {
+      SCOPED_TRACE(fmt::format("undistort {} persons {}", undistort, persons));
+      TriangulationOptions o;
+      o.undistort = undistort;
+      PersonSelectionOptions sel;
+      sel.max_persons = persons;
+      const TriangulationResult whole = triangulate_sequence(cams, kp, o, sel);
+      EXPECT_EQ(whole.persons.size(), persons == 1 ? 1u : 3u);
+      EXPECT_GT(whole.summary.points_valid, F * 17 / 2);
+      for (int64_t block : {1, 7, 256}) {
+        SCOPED_TRACE(block);
+        MemoryBlocks blocks(kp);
+        const TriangulationResult r = triangulate_sequence(cams, blocks, o, sel, false, block);
+        EXPECT_EQ(blocks.blocks, (F + block - 1) / block);
+        EXPECT_TRUE(blocks.finished);
+        expect_same_result(whole, r);
+      }
+    }
+  // The source's late error (its CRC) comes out of the triangulation, after the last block.
+  MemoryBlocks bad(kp);
+  bad.fail_at_finish = true;
+  EXPECT_THROW(triangulate_sequence(cams, bad, {}, {}, false, 16), Error);
+  EXPECT_EQ(bad.blocks, 3);
 }
 
 }  // namespace
