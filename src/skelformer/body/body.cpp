@@ -211,6 +211,31 @@ BodyOutput forward_axis_angle(const BodyModel& m, const at::Tensor& poses, const
   return forward(m, poses_to_rotations(m, poses), betas, trans, opt);
 }
 
+at::Tensor joints_axis_angle(const BodyModel& m, const at::Tensor& poses, const at::Tensor& betas,
+                             const at::Tensor& trans, bool pose_blendshapes, int64_t batch) {
+  SF_THROW_IF(!poses.defined() || poses.dim() != 2, "body joints: poses must be [B, 3J'], got {}",
+              poses.defined() ? shape_string(poses.sizes()) : "undefined");
+  SF_THROW_IF(batch < 1, "body joints: batch of {} frames", batch);
+  const int64_t B = poses.size(0);
+  // Per-frame betas and trans are cut with the frames; shared ones ([S], [1, S], [3]) go whole to every batch.
+  const bool betas_per_frame = betas.defined() && betas.dim() == 2 && betas.size(0) == B && B > 1;
+  const bool trans_per_frame = trans.defined() && trans.dim() == 2 && trans.size(0) == B && B > 1;
+  ForwardOptions fo;
+  fo.vertices = false;
+  fo.pose_blendshapes = pose_blendshapes;
+  torch::NoGradGuard no_grad;
+  if (B <= batch) return forward_axis_angle(m, poses, betas, trans, fo).joints;
+  at::Tensor out;
+  for (int64_t a = 0; a < B; a += batch) {
+    const int64_t n = std::min(batch, B - a);
+    const at::Tensor j = forward_axis_angle(m, poses.narrow(0, a, n), betas_per_frame ? betas.narrow(0, a, n) : betas,
+                                            trans_per_frame ? trans.narrow(0, a, n) : trans, fo).joints;
+    if (!out.defined()) out = at::empty({B, j.size(1), 3}, j.options());
+    out.narrow(0, a, n).copy_(j);
+  }
+  return out;
+}
+
 at::Tensor regress_keypoints(const BodyModel& m, const std::string& layout, const at::Tensor& vertices) {
   auto it = m.keypoint_regressors.find(layout);
   if (it == m.keypoint_regressors.end()) {

@@ -55,6 +55,13 @@ BodyOutput forward(const BodyModel& m, const at::Tensor& rotations, const at::Te
 BodyOutput forward_axis_angle(const BodyModel& m, const at::Tensor& poses, const at::Tensor& betas,
                               const at::Tensor& trans, const ForwardOptions& opt = {});
 
+/// The joints [B, J, 3] of forward_axis_angle (poses [B, 3J'], betas [S'], [1, S'] or [B, S'], trans [B, 3], [3]
+/// or undefined), computed `batch` frames at a time into the result: the forward pass's workspace (transforms
+/// [batch, J, 4, 4], the kinematic chain) stays one batch's whatever B, where over every frame of a long motion at
+/// once it was 30-40 kB per frame. Each frame's joints are those of one call over all frames. No gradient.
+at::Tensor joints_axis_angle(const BodyModel& m, const at::Tensor& poses, const at::Tensor& betas,
+                             const at::Tensor& trans, bool pose_blendshapes = true, int64_t batch = 1024);
+
 /// The family whose pose vector has `width` = 3J values (72, 156, 165); throws Error for other widths.
 BodyFamily pose_family_of_width(int64_t width);
 

@@ -99,6 +99,34 @@ TEST(BodyForward, SharedAndPerFrameBetasAgree) {
   EXPECT_EQ(shared.rest_joints.size(0), 2);
 }
 
+TEST(BodyForward, JointsInBatchesAreTheJointsOfOneCall) {
+  auto m = two_bone();
+  const int64_t B = 23;
+  auto poses = at::randn({B, 9}, at::kDouble) * 0.7;
+  auto trans = at::randn({B, 3}, at::kDouble);
+  auto betas = at::randn({B, 2}, at::kDouble);
+  auto shared = at::tensor({0.3, -0.2}, at::kDouble);
+  for (bool per_frame : {false, true}) {
+    const at::Tensor& b = per_frame ? betas : shared;
+    ForwardOptions fo;
+    fo.vertices = false;
+    const at::Tensor whole = forward_axis_angle(m, poses, b, trans, fo).joints;
+    for (int64_t batch : {1, 5, 23, 100}) {
+      SCOPED_TRACE(batch);
+      const at::Tensor j = joints_axis_angle(m, poses, b, trans, true, batch);
+      ASSERT_EQ(j.sizes(), whole.sizes());
+      EXPECT_TRUE(at::equal(j, whole));
+    }
+  }
+  // Shared trans ([3]) and none.
+  EXPECT_TRUE(at::equal(joints_axis_angle(m, poses, shared, at::tensor({0.1, 0.2, 0.3}, at::kDouble), true, 4),
+                        forward_axis_angle(m, poses, shared, at::tensor({0.1, 0.2, 0.3}, at::kDouble)).joints));
+  EXPECT_TRUE(at::equal(joints_axis_angle(m, poses, shared, at::Tensor(), true, 4),
+                        forward_axis_angle(m, poses, shared, at::Tensor()).joints));
+  EXPECT_THROW(joints_axis_angle(m, poses.view({-1}), shared, at::Tensor()), Error);
+  EXPECT_THROW(joints_axis_angle(m, poses, shared, at::Tensor(), true, 0), Error);
+}
+
 TEST(BodyForward, LeadingBatchDimsAreKept) {
   auto m = two_bone();
   auto R = two_bone_pose().expand({2, 4, 3, 3, 3});

@@ -127,10 +127,7 @@ at::Tensor motion_joints(const MotionSequence& m, const BodyModel& body) {
   torch::NoGradGuard no_grad;
   auto betas = m.betas.numel() > 0 ? m.betas.to(torch::kDouble).view({-1})
                                    : torch::zeros({body.num_betas()}, torch::kDouble);  // shared by every frame
-  ForwardOptions fo;
-  fo.vertices = false;
-  fo.pose_blendshapes = false;
-  return forward_axis_angle(body, m.poses.to(torch::kDouble), betas, m.trans.to(torch::kDouble), fo).joints;
+  return joints_axis_angle(body, m.poses.to(torch::kDouble), betas, m.trans.to(torch::kDouble), false);
 }
 }  // namespace
 

@@ -106,7 +106,6 @@ ExportFrame capture_export_frame(const CaptureScene& scene) {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr int64_t kForwardBatch = 1024;  // frames per forward pass for the motion's joints
 double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 double quantile(std::vector<double> v, double q) {
@@ -493,18 +492,10 @@ CaptureSummary run_capture(const CaptureOptions& opt) {
       poses = filter_axis_angle_poses(poses, k3f.fps, pf);
       trans = filter_columns(trans, k3f.fps, pf);
     }
-    ForwardOptions fo;
-    fo.vertices = false;
     const at::Tensor betas = r.betas.to(torch::kDouble);
-    // The joints a block of frames at a time, written into the result: the forward pass's workspace grows with
-    // its batch (rest joints and transforms per frame), so over every frame at once it would be the peak of a long
-    // capture (docs/memory.md). Each frame's joints are those of the whole batch.
-    for (int64_t a = 0; a < F; a += kForwardBatch) {
-      const int64_t n = std::min(kForwardBatch, F - a);
-      const at::Tensor j = forward_axis_angle(the_body(), poses.narrow(0, a, n), betas, trans.narrow(0, a, n), fo).joints;
-      if (!motion.joints.defined()) motion.joints = torch::empty({F, j.size(1), 3}, torch::kFloat);
-      motion.joints.narrow(0, a, n).copy_(j);
-    }
+    // The joints a block of frames at a time (body.h joints_axis_angle): over every frame at once the forward
+    // pass's workspace would be the peak of a long capture (docs/memory.md).
+    motion.joints = joints_axis_angle(the_body(), poses, betas, trans).to(torch::kFloat);
     motion.poses = poses;
     motion.trans = trans;
     motion.betas = betas;
