@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <iterator>
 
 #include "skelformer/core/check.h"
@@ -170,7 +171,10 @@ BvhMotion parse_bvh(const std::string& text, const std::string& what) {
 
 BvhMotion read_bvh(const std::string& path) { return parse_bvh(read_file(path), path); }
 
-std::string format_bvh(const BvhMotion& m) {
+namespace {
+// The BVH text of `m`, handed to `sink` in pieces: the hierarchy, then the motion a block of frames at a time, so
+// that writing a long motion never holds its whole text.
+void format_bvh_to(const BvhMotion& m, const std::function<void(const char*, size_t)>& sink) {
   const int64_t N = static_cast<int64_t>(m.joints.size());
   SF_THROW_IF(N == 0 || m.joints[0].parent != -1, "format_bvh: the first joint must be the root");
   SF_THROW_IF(static_cast<int64_t>(m.values.size()) != m.num_frames * m.num_channels,
@@ -224,11 +228,28 @@ std::string format_bvh(const BvhMotion& m) {
     for (int64_t c = 0; c < m.num_channels; ++c)
       fmt::format_to(std::back_inserter(out), "{}{:.6f}", c ? " " : "", m.values[f * m.num_channels + c]);
     fmt::format_to(std::back_inserter(out), "\n");
+    if (out.size() >= (size_t(1) << 18)) {  // 256 kB at a time
+      sink(out.data(), out.size());
+      out.clear();
+    }
   }
-  return std::string(out.data(), out.size());
+  sink(out.data(), out.size());
+}
+}  // namespace
+
+std::string format_bvh(const BvhMotion& m) {
+  std::string text;
+  format_bvh_to(m, [&](const char* p, size_t n) { text.append(p, n); });
+  return text;
 }
 
-void write_bvh(const std::string& path, const BvhMotion& m) { write_file_atomic(path, format_bvh(m)); }
+void write_bvh(const std::string& path, const BvhMotion& m) {
+  AtomicFileWriter file(path);  // a failed write leaves `path` as it was
+  format_bvh_to(m, [&](const char* p, size_t n) { file.write(p, n); });
+  file.commit();
+}
+
+
 
 at::Tensor bvh_rest_positions(const BvhMotion& m) {
   const int64_t N = static_cast<int64_t>(m.joints.size());

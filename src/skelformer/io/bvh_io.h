@@ -52,7 +52,7 @@ BvhMotion read_bvh(const std::string& path);
 /// parent and its parent's earlier children's subtrees; values with 6 decimals). Throws Error for an order that
 /// cannot be nested or values of the wrong count.
 std::string format_bvh(const BvhMotion& m);
-/// Writes format_bvh(m) atomically.
+/// Writes format_bvh(m) atomically, a block of frames at a time (the whole text is never held).
 void write_bvh(const std::string& path, const BvhMotion& m);
 
 struct BvhPose {

@@ -97,7 +97,7 @@ SkinnedAnimation motion_to_skinned_animation(const MotionSequence& motion, const
   a.weights = body.weights.to(torch::kCPU, torch::kDouble);
   a.parents = body.parents;
   a.names = family_joint_names(body.family);
-  a.rotations = axis_angle_to_matrix(poses.reshape({F, J, 3}));
+  a.poses = poses;  // format_glb turns them into rotations a block of frames at a time
   a.root_positions = a.rest_joints[0].unsqueeze(0) + motion.trans.to(torch::kCPU, torch::kDouble);
   a.fps = motion.fps;
   return a;
@@ -125,10 +125,21 @@ std::string format_glb(const SkinnedAnimation& a, const GltfExportOptions& opt, 
               what, V, J);
   SF_THROW_IF(!a.rest_joints.defined() || a.rest_joints.sizes() != at::IntArrayRef({J, 3}),
               "{}: rest_joints must be [{}, 3]", what, J);
-  SF_THROW_IF(!a.rotations.defined() || a.rotations.dim() != 4 || a.rotations.size(0) < 1 ||
-                  a.rotations.size(1) != J || a.rotations.size(2) != 3 || a.rotations.size(3) != 3,
-              "{}: rotations must be [F >= 1, {}, 3, 3]", what, J);
-  const int64_t F = a.rotations.size(0);
+  const bool from_poses = !a.rotations.defined();
+  if (from_poses) {
+    SF_THROW_IF(!a.poses.defined() || a.poses.dim() != 2 || a.poses.size(0) < 1 || a.poses.size(1) != 3 * J,
+                "{}: rotations [F, {}, 3, 3] or poses [F >= 1, {}] are needed", what, J, 3 * J);
+  } else {
+    SF_THROW_IF(a.rotations.dim() != 4 || a.rotations.size(0) < 1 || a.rotations.size(1) != J ||
+                    a.rotations.size(2) != 3 || a.rotations.size(3) != 3,
+                "{}: rotations must be [F >= 1, {}, 3, 3]", what, J);
+  }
+  const int64_t F = from_poses ? a.poses.size(0) : a.rotations.size(0);
+  // The local rotations of frames [first, first + n) as float64 on the CPU.
+  auto rotations_of = [&](int64_t first, int64_t n) {
+    if (!from_poses) return a.rotations.narrow(0, first, n).to(torch::kCPU, torch::kDouble);
+    return axis_angle_to_matrix(a.poses.narrow(0, first, n).to(torch::kCPU, torch::kDouble).reshape({n, J, 3}));
+  };
   SF_THROW_IF(!a.root_positions.defined() || a.root_positions.sizes() != at::IntArrayRef({F, 3}),
               "{}: root_positions must be [{}, 3]", what, F);
   SF_THROW_IF(!(a.fps > 0) || !std::isfinite(a.fps), "{}: the frame rate must be > 0, got {}", what, a.fps);
@@ -138,11 +149,17 @@ std::string format_glb(const SkinnedAnimation& a, const GltfExportOptions& opt, 
   auto faces = a.faces.to(torch::kCPU, torch::kLong).contiguous();
   auto weights = a.weights.to(torch::kCPU, torch::kDouble);
   auto rest = a.rest_joints.to(torch::kCPU, torch::kDouble);
-  auto R = a.rotations.to(torch::kCPU, torch::kDouble);
   auto root = a.root_positions.to(torch::kCPU, torch::kDouble);
   for (const auto& [t, field] : {std::pair{&verts, "rest_vertices"}, {&weights, "weights"}, {&rest, "rest_joints"},
-                                 {&R, "rotations"}, {&root, "root_positions"}})
+                                 {&root, "root_positions"}})
     SF_THROW_IF(!torch::isfinite(*t).all().item<bool>(), "{}: {} hold NaN or infinite values", what, field);
+  // The rotations a block of frames at a time (their finiteness, then their quaternions): a long motion's
+  // [F, J, 3, 3] float64 rotations and their temporaries are never all held.
+  constexpr int64_t kBlock = 1024;
+  const char* rot_field = from_poses ? "poses" : "rotations";
+  for (int64_t first = 0; first < F; first += kBlock)
+    SF_THROW_IF(!torch::isfinite(rotations_of(first, std::min(kBlock, F - first))).all().item<bool>(),
+                "{}: {} hold NaN or infinite values", what, rot_field);
   SF_THROW_IF((weights < 0).any().item<bool>(), "{}: weights hold negative values", what);
 
   GlbBuilder b;
@@ -210,16 +227,31 @@ std::string format_glb(const SkinnedAnimation& a, const GltfExportOptions& opt, 
     SF_THROW_IF(!(times[f] > times[f - 1]), "{}: {} frames at {} fps do not give increasing float32 times", what, F,
                 a.fps);
   const int time_acc = b.add_float(times, 1, "SCALAR", 0, true);
-  auto q = matrix_to_quaternion(R);  // [F, J, 4] (w, x, y, z)
-  q = q / q.norm(2, -1, true);
-  for (int64_t f = 1; f < F; ++f) {  // consecutive keys in the same hemisphere, so LINEAR (slerp) takes the short way
-    auto flip = ((q[f] * q[f - 1]).sum(-1, true) < 0).to(torch::kDouble);
-    q[f] = q[f] * (1 - 2 * flip);
+  // Per joint, every frame's quaternion (x, y, z, w) as float32: [J][F * 4].
+  std::vector<std::vector<float>> joint_q(static_cast<size_t>(J), std::vector<float>(static_cast<size_t>(4 * F)));
+  at::Tensor previous;  // [J, 4] the last frame's quaternion (w, x, y, z), after its flip
+  for (int64_t first = 0; first < F; first += kBlock) {
+    const int64_t n = std::min(kBlock, F - first);
+    auto q = matrix_to_quaternion(rotations_of(first, n));  // [n, J, 4] (w, x, y, z)
+    q = q / q.norm(2, -1, true);
+    // Consecutive keys in the same hemisphere, so LINEAR (slerp) takes the short way.
+    for (int64_t f = 0; f < n; ++f) {
+      if (first + f == 0) continue;
+      const at::Tensor before = f > 0 ? q[f - 1] : previous;
+      auto flip = ((q[f] * before).sum(-1, true) < 0).to(torch::kDouble);
+      q[f] = q[f] * (1 - 2 * flip);
+    }
+    previous = q[n - 1].clone();
+    auto qxyzw = torch::cat({q.slice(2, 1, 4), q.slice(2, 0, 1)}, 2).to(torch::kFloat).contiguous();  // [n, J, 4]
+    const float* src = qxyzw.data_ptr<float>();
+    for (int64_t f = 0; f < n; ++f)
+      for (int64_t j = 0; j < J; ++j)
+        std::copy_n(src + (f * J + j) * 4, 4, joint_q[j].begin() + 4 * (first + f));
   }
-  auto qxyzw = torch::cat({q.slice(2, 1, 4), q.slice(2, 0, 1)}, 2).contiguous();  // [F, J, 4]
   json samplers = json::array(), channels = json::array();
   for (int64_t j = 0; j < J; ++j) {
-    const int out = b.add_float(to_floats(qxyzw.select(1, j)), 4, "VEC4", 0, false);
+    const int out = b.add_float(joint_q[j], 4, "VEC4", 0, false);
+    std::vector<float>().swap(joint_q[j]);  // now in the binary chunk
     samplers.push_back({{"input", time_acc}, {"output", out}, {"interpolation", "LINEAR"}});
     channels.push_back({{"sampler", samplers.size() - 1}, {"target", {{"node", j}, {"path", "rotation"}}}});
   }

@@ -44,7 +44,10 @@ struct SkinnedAnimation {
   at::Tensor rest_joints;              // [J, 3] metres, the bind pose's joints
   std::vector<int64_t> parents;        // [J], parents[0] = -1, parents[j] < j
   std::vector<std::string> names;      // [J] node names
-  at::Tensor rotations;                // [F, J, 3, 3] local rotations (root: world_from_root)
+  at::Tensor rotations;                // [F, J, 3, 3] local rotations (root: world_from_root), or undefined:
+  at::Tensor poses;                    // [F, 3J] the same as axis-angles (used when rotations is undefined;
+                                       // converted a block of frames at a time, so a long motion's rotations are
+                                       // never all held)
   at::Tensor root_positions;           // [F, 3] the root joint's world position, metres
   double fps = 0.0;                    // > 0
 };
