@@ -115,22 +115,7 @@ void read_keypoints2d_file(const FuzzInput& in, const std::string& file_name) {
   bool stream_ok = false;
   MultiViewKeypoints2D streamed;
   expect_clean(path, [&] {
-    const auto in2 = open_keypoints2d({path}, ro);
-    const MultiViewKeypoints2D& h = in2->header();
-    streamed = h;
-    streamed.resize(h.cameras(), h.frames, h.persons, h.num_keypoints);
-    MultiViewKeypoints2D block;
-    for (int64_t first = 0; first < h.frames; first += 3) {
-      const int64_t n = std::min<int64_t>(3, h.frames - first);
-      in2->read(first, n, block);
-      for (int64_t c = 0; c < h.cameras(); ++c)
-        for (int64_t f = 0; f < n; ++f)
-          for (int64_t p = 0; p < h.persons; ++p) {
-            std::copy_n(block.at(c, f, p, 0), 3 * h.num_keypoints, streamed.at(c, first + f, p, 0));
-            streamed.person_id(c, first + f, p) = block.person_id(c, f, p);
-          }
-    }
-    in2->finish();
+    streamed = read_all_blocks(*open_keypoints2d({path}, ro), 3);
     stream_ok = true;
   });
   const bool same = whole_ok && stream_ok && whole.data.size() == streamed.data.size() &&

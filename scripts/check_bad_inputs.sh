@@ -44,7 +44,7 @@ n_more=0
 # Fixtures
 # ---------------------------------------------------------------------------------------------------------------
 "$py" - "$fx" "$root/data/demo/Calib_qualisys.toml" <<'PY' || { echo "FAIL: could not make the fixtures"; exit 1; }
-import json, os, sys, tomllib
+import json, os, sys, tomllib, zipfile
 import numpy as np
 fx, calib_path = sys.argv[1], sys.argv[2]
 rng = np.random.default_rng(0)
@@ -134,6 +134,15 @@ names2 = np.array(["cam01", "cam02", "cam03", "cam04"])
 save("kp2d.npz", keypoints2d=kp2, camera_names=names2, layout=np.array("body25b"), fps=np.array(30.0))
 save("kp2d_no_person_axis.npz", keypoints2d=kp2[:, :, 0], camera_names=names2, layout=np.array("body25b"), fps=np.array(30.0))
 save("kp2d_3_names.npz", keypoints2d=kp2, camera_names=names2[:3], layout=np.array("body25b"), fps=np.array(30.0))
+# The valid npz with a byte of its keypoints changed late in the array: the streamed read triangulates every frame
+# and only the CRC check after the last block finds it (nothing may be written).
+data = bytearray(open(os.path.join(fx, "kp2d.npz"), "rb").read())
+with zipfile.ZipFile(os.path.join(fx, "kp2d.npz")) as z:
+    info = z.getinfo("keypoints2d.npy")
+start = info.header_offset + 30 + int.from_bytes(data[info.header_offset + 26:info.header_offset + 28], "little") + \
+    int.from_bytes(data[info.header_offset + 28:info.header_offset + 30], "little")
+data[start + info.file_size - 6] ^= 0x01  # a float of the last camera's last frame: still a valid number
+open(os.path.join(fx, "kp2d_crc.npz"), "wb").write(bytes(data))
 
 # 3D keypoints npz (solve's input) and broken variants.
 conf = np.ones((F, K), np.float32)
@@ -475,6 +484,7 @@ tk string_in_keypoints pose_string_value "$fx/pose_string_value/cam04_json/cam04
 X=1 tk npz_wrong_shape kp2d_no_person_axis.npz "$fx/kp2d_no_person_axis.npz" keypoints2d
 X=1 tk npz_camera_names_count kp2d_3_names.npz "$fx/kp2d_3_names.npz" camera_names
 X=1 tk npz_empty_file empty.npz "$fx/empty.npz"
+tk npz_corrupt_late kp2d_crc.npz "$fx/kp2d_crc.npz" "CRC mismatch"
 nc triangulate_2d_frame_counts_disagree_strict
 t 1 -o "$c/k.npz" -m "$fx/pose_frames_3_3_3_2/cam04_json" -m frames -- triangulate --calib "$cal" --keypoints2d "$fx/pose_frames_3_3_3_2" --layout body25b --strict-frames --out "$c/k.npz"
 nc triangulate_unknown_layout

@@ -519,13 +519,7 @@ class MemoryKeypoints2DBlocks final : public Keypoints2DBlocks {
     block.fps = all_.fps;
     block.camera_names = all_.camera_names;
     block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
-    const int64_t row = all_.persons * all_.num_keypoints * 3;
-    for (int64_t c = 0; c < all_.cameras(); ++c) {
-      if (count == 0) break;
-      std::copy_n(all_.at(c, first, 0, 0), count * row, block.at(c, 0, 0, 0));
-      std::copy_n(all_.person_ids.begin() + (c * all_.frames + first) * all_.persons, count * all_.persons,
-                  block.person_ids.begin() + c * count * all_.persons);
-    }
+    copy_frames(all_, first, block, 0, count);
   }
   void finish() override {}
 

@@ -338,25 +338,8 @@ TEST_F(Keypoints2DIo, Float64NpzIsNarrowedAsDoublesAcrossChunks) {
 MultiViewKeypoints2D read_blocks(const std::vector<std::string>& sources, const Keypoints2DReadOptions& o,
                                  int64_t block) {
   const auto in = open_keypoints2d(sources, o);
-  const MultiViewKeypoints2D& h = in->header();
-  EXPECT_TRUE(h.data.empty());
-  MultiViewKeypoints2D all = h;
-  all.resize(h.cameras(), h.frames, h.persons, h.num_keypoints);
-  MultiViewKeypoints2D b;
-  for (int64_t first = 0; first < h.frames; first += block) {
-    const int64_t n = std::min(block, h.frames - first);
-    in->read(first, n, b);
-    EXPECT_EQ(b.frames, n);
-    EXPECT_EQ(b.layout, h.layout);
-    for (int64_t c = 0; c < h.cameras(); ++c)
-      for (int64_t f = 0; f < n; ++f)
-        for (int64_t p = 0; p < h.persons; ++p) {
-          std::copy_n(b.at(c, f, p, 0), 3 * h.num_keypoints, all.at(c, first + f, p, 0));
-          all.person_id(c, first + f, p) = b.person_id(c, f, p);
-        }
-  }
-  in->finish();
-  return all;
+  EXPECT_TRUE(in->header().data.empty());
+  return read_all_blocks(*in, block);
 }
 
 void expect_same_keypoints(const MultiViewKeypoints2D& a, const MultiViewKeypoints2D& b) {

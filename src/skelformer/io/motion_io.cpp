@@ -69,22 +69,29 @@ void MotionSequence::validate(const std::string& what) const {
 }
 
 MotionSequence read_amass_npz(const std::string& path) {
-  const Npz npz = read_npz(path);
+  Npz npz = read_npz(path);
+  // Each file array is freed once it is a tensor: a long motion's arrays are not held twice (docs/memory.md).
+  auto take = [&](const char* key, at::ScalarType dtype) {
+    NpyArray& a = npz.at(key);
+    at::Tensor t = npy_to_tensor(a, path + ":" + key, dtype);
+    std::vector<uint8_t>().swap(a.bytes);
+    return t;
+  };
   MotionSequence m;
   at::Tensor raw;
   if (npz.count("poses")) {
-    raw = npy_to_tensor(npz.at("poses"), path + ":poses", torch::kDouble);
+    raw = take("poses", torch::kDouble);
   } else {
     SF_THROW_IF(!npz.count("root_orient") || !npz.count("pose_body"),
                 "{}: missing array 'poses' (AMASS [F, 156]; or root_orient + pose_body [+ pose_hand])", path);
-    auto root = npy_to_tensor(npz.at("root_orient"), path + ":root_orient", torch::kDouble);
-    auto body = npy_to_tensor(npz.at("pose_body"), path + ":pose_body", torch::kDouble);
+    auto root = take("root_orient", torch::kDouble);
+    auto body = take("pose_body", torch::kDouble);
     check_shape(root, {"F", 3}, "root_orient", path);
     check_shape(body, {Dim("F", root.size(0)), 63}, "pose_body", path);
     auto hand = torch::zeros({root.size(0), 90}, torch::kDouble);
     m.has_finger_poses = npz.count("pose_hand") > 0;
     if (npz.count("pose_hand")) {
-      hand = npy_to_tensor(npz.at("pose_hand"), path + ":pose_hand", torch::kDouble);
+      hand = take("pose_hand", torch::kDouble);
       check_shape(hand, {Dim("F", root.size(0)), 90}, "pose_hand", path);
     }
     raw = torch::cat({root, body, hand}, 1);
@@ -98,13 +105,13 @@ MotionSequence read_amass_npz(const std::string& path) {
   SF_THROW_IF(F < 1, "{}: 'poses' has shape {}: 0 frames, expected at least one frame", path,
               shape_string(raw.sizes()));
   if (npz.count("trans")) {
-    m.trans = npy_to_tensor(npz.at("trans"), path + ":trans", torch::kDouble);
+    m.trans = take("trans", torch::kDouble);
     check_shape(m.trans, {Dim("F", F), 3}, "trans", path);
   } else {
     m.trans = torch::zeros({F, 3}, torch::kDouble);
   }
   if (npz.count("betas")) {
-    auto b = npy_to_tensor(npz.at("betas"), path + ":betas", torch::kDouble);
+    auto b = take("betas", torch::kDouble);
     if (b.dim() == 2 && b.size(0) == 1 && F != 1) b = b.squeeze(0);
     SF_THROW_IF(b.dim() != 1 && !(b.dim() == 2 && b.size(0) == F),
                 "{}: betas must be [S], [1, S] or [F={}, S], got {}", path, F, shape_string(b.sizes()));
@@ -118,7 +125,7 @@ MotionSequence read_amass_npz(const std::string& path) {
     m.betas = torch::zeros({0}, torch::kDouble);  // none stored: a body pads them to its own S
   }
   if (npz.count("betas_per_frame")) {
-    m.betas_per_frame = npy_to_tensor(npz.at("betas_per_frame"), path + ":betas_per_frame", torch::kDouble);
+    m.betas_per_frame = take("betas_per_frame", torch::kDouble);
   }
   for (const char* key : {"mocap_framerate", "mocap_frame_rate"}) {
     if (!npz.count(key)) continue;
@@ -140,10 +147,10 @@ MotionSequence read_amass_npz(const std::string& path) {
       m.gender = s[0];
     }
   }
-  if (npz.count("joints")) m.joints = npy_to_tensor(npz.at("joints"), path + ":joints", torch::kFloat);
-  if (npz.count("vertices")) m.vertices = npy_to_tensor(npz.at("vertices"), path + ":vertices", torch::kFloat);
+  if (npz.count("joints")) m.joints = take("joints", torch::kFloat);
+  if (npz.count("vertices")) m.vertices = take("vertices", torch::kFloat);
   if (npz.count("keypoint_error"))
-    m.keypoint_error = npy_to_tensor(npz.at("keypoint_error"), path + ":keypoint_error", torch::kFloat);
+    m.keypoint_error = take("keypoint_error", torch::kFloat);
   m.validate(path);
   return m;
 }

@@ -43,6 +43,40 @@ void MultiViewKeypoints2D::validate(const std::string& what) const {
   }
 }
 
+void copy_frames(const MultiViewKeypoints2D& from, int64_t from_first, MultiViewKeypoints2D& to, int64_t to_first,
+                 int64_t count) {
+  SF_THROW_IF(from.cameras() != to.cameras() || from.persons != to.persons || from.num_keypoints != to.num_keypoints,
+              "2D keypoints: cannot copy frames between [C={}, P={}, K={}] and [C={}, P={}, K={}]", from.cameras(),
+              from.persons, from.num_keypoints, to.cameras(), to.persons, to.num_keypoints);
+  SF_THROW_IF(count < 0 || from_first < 0 || to_first < 0 || from_first + count > from.frames ||
+                  to_first + count > to.frames,
+              "2D keypoints: frames [{}, {}) copied to [{}, {}) of {} and {} frames", from_first, from_first + count,
+              to_first, to_first + count, from.frames, to.frames);
+  if (count == 0) return;
+  const int64_t row = from.persons * from.num_keypoints * 3;
+  for (int64_t c = 0; c < from.cameras(); ++c) {
+    std::copy_n(from.data.begin() + from.offset(c, from_first, 0, 0), count * row,
+                to.data.begin() + to.offset(c, to_first, 0, 0));
+    std::copy_n(from.person_ids.begin() + (c * from.frames + from_first) * from.persons, count * from.persons,
+                to.person_ids.begin() + (c * to.frames + to_first) * to.persons);
+  }
+}
+
+MultiViewKeypoints2D read_all_blocks(Keypoints2DBlocks& blocks, int64_t block_frames) {
+  SF_THROW_IF(block_frames < 1, "2D keypoints: blocks of {} frames", block_frames);
+  const MultiViewKeypoints2D& h = blocks.header();
+  MultiViewKeypoints2D all = h;
+  all.resize(h.cameras(), h.frames, h.persons, h.num_keypoints);
+  MultiViewKeypoints2D block;
+  for (int64_t first = 0; first < h.frames; first += block_frames) {
+    const int64_t n = std::min(block_frames, h.frames - first);
+    blocks.read(first, n, block);
+    copy_frames(block, 0, all, first, n);
+  }
+  blocks.finish();
+  return all;
+}
+
 MultiViewKeypoints2D convert_layout(const MultiViewKeypoints2D& in, const std::string& to_layout) {
   const auto map = layout_mapping(get_layout(in.layout), get_layout(to_layout));
   MultiViewKeypoints2D out;

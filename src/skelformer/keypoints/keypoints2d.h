@@ -63,6 +63,14 @@ class Keypoints2DBlocks {
   virtual void finish() = 0;
 };
 
+/// Copies frames [from_first, from_first + count) of `from` (keypoints and person ids) over frames
+/// [to_first, to_first + count) of `to`; both must have the same cameras, persons and keypoints (else Error).
+void copy_frames(const MultiViewKeypoints2D& from, int64_t from_first, MultiViewKeypoints2D& to, int64_t to_first,
+                 int64_t count);
+
+/// Every frame of `blocks`, read `block_frames` at a time, as one MultiViewKeypoints2D; calls finish().
+MultiViewKeypoints2D read_all_blocks(Keypoints2DBlocks& blocks, int64_t block_frames = 256);
+
 struct KeypointAgreement {
   int keypoint = 0;       // index in the layout
   int64_t pairs = 0;      // (camera, frame) pairs where both have the keypoint with score > min_score

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "skelformer/core/check.h"
 
 namespace skelformer {
@@ -42,6 +44,59 @@ TEST(KeypointAgreement, MedianAndP95PerKeypoint) {
   other = two_views(0);
   other.camera_names = {"a"};
   EXPECT_THROW(keypoint_agreement(a, other, 0.3), Error);
+}
+
+
+// Blocks of frames from memory (copy_frames), handed out forward.
+class VectorBlocks : public Keypoints2DBlocks {
+ public:
+  explicit VectorBlocks(const MultiViewKeypoints2D& all) : all_(all), header_(all) {
+    header_.data.clear();
+    header_.person_ids.clear();
+  }
+  const MultiViewKeypoints2D& header() const override { return header_; }
+  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
+    block = header_;
+    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
+    copy_frames(all_, first, block, 0, count);
+    ++reads;
+  }
+  void finish() override { finished = true; }
+  int reads = 0;
+  bool finished = false;
+
+ private:
+  const MultiViewKeypoints2D& all_;
+  MultiViewKeypoints2D header_;
+};
+
+TEST(Keypoints2DBlocks, CopyFramesAndReadAllBlocksGiveEveryFrameBack) {
+  MultiViewKeypoints2D kp;
+  kp.resize(3, 11, 2, 4);
+  kp.layout = "coco17";
+  kp.camera_names = {"a", "b", "c"};
+  for (size_t i = 0; i < kp.data.size(); ++i) kp.data[i] = float(i);
+  for (size_t i = 0; i < kp.person_ids.size(); ++i) kp.person_ids[i] = int32_t(i % 7);
+  VectorBlocks blocks(kp);
+  const MultiViewKeypoints2D all = read_all_blocks(blocks, 4);
+  EXPECT_EQ(blocks.reads, 3);
+  EXPECT_TRUE(blocks.finished);
+  EXPECT_EQ(all.data, kp.data);
+  EXPECT_EQ(all.person_ids, kp.person_ids);
+  EXPECT_EQ(all.camera_names, kp.camera_names);
+  // Frames 2..4 of camera 1, person 1, keypoint 3 land at frames 5..7.
+  MultiViewKeypoints2D to;
+  to.resize(3, 8, 2, 4);
+  copy_frames(kp, 2, to, 5, 3);
+  EXPECT_EQ(to.at(1, 6, 1, 3)[2], kp.at(1, 3, 1, 3)[2]);
+  EXPECT_EQ(to.person_id(2, 7, 0), kp.person_id(2, 4, 0));
+  EXPECT_TRUE(std::isnan(to.at(0, 4, 0, 0)[0]));  // untouched frames stay missing
+  EXPECT_THROW(copy_frames(kp, 9, to, 0, 3), Error);   // past the source's end
+  EXPECT_THROW(copy_frames(kp, 0, to, 6, 3), Error);   // past the target's end
+  MultiViewKeypoints2D other;
+  other.resize(2, 11, 2, 4);
+  EXPECT_THROW(copy_frames(kp, 0, other, 0, 1), Error);  // other cameras
+  EXPECT_THROW(read_all_blocks(blocks, 0), Error);
 }
 
 }  // namespace

@@ -390,12 +390,7 @@ class MemoryBlocks : public Keypoints2DBlocks {
     next_ = first + count;
     block = header_;
     block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
-    for (int64_t c = 0; c < all_.cameras(); ++c)
-      for (int64_t f = 0; f < count; ++f)
-        for (int64_t p = 0; p < all_.persons; ++p) {
-          std::copy_n(all_.at(c, first + f, p, 0), 3 * all_.num_keypoints, block.at(c, f, p, 0));
-          block.person_id(c, f, p) = all_.person_id(c, first + f, p);
-        }
+    copy_frames(all_, first, block, 0, count);
     ++blocks;
   }
   void finish() override {
