@@ -504,28 +504,6 @@ class NpzKeypoints2DBlocks final : public Keypoints2DBlocks {
   std::vector<int64_t> ids_values_;
 };
 
-// Sources read whole, handed out a block at a time.
-class MemoryKeypoints2DBlocks final : public Keypoints2DBlocks {
- public:
-  explicit MemoryKeypoints2DBlocks(MultiViewKeypoints2D kp) : all_(std::move(kp)) {
-    header_ = all_;
-    header_.data.clear();
-    header_.person_ids.clear();
-  }
-  const MultiViewKeypoints2D& header() const override { return header_; }
-  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
-    SF_CHECK(first >= 0 && count >= 0 && first + count <= all_.frames);
-    block.layout = all_.layout;
-    block.fps = all_.fps;
-    block.camera_names = all_.camera_names;
-    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
-    copy_frames(all_, first, block, 0, count);
-  }
-  void finish() override {}
-
- private:
-  MultiViewKeypoints2D all_, header_;
-};
 
 bool has_json_files(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir))

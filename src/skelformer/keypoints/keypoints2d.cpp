@@ -62,6 +62,20 @@ void copy_frames(const MultiViewKeypoints2D& from, int64_t from_first, MultiView
   }
 }
 
+MemoryKeypoints2DBlocks::MemoryKeypoints2DBlocks(MultiViewKeypoints2D keypoints) : all_(std::move(keypoints)) {
+  header_ = all_;
+  header_.data.clear();
+  header_.person_ids.clear();
+}
+
+void MemoryKeypoints2DBlocks::read(int64_t first, int64_t count, MultiViewKeypoints2D& block) {
+  block.layout = all_.layout;
+  block.fps = all_.fps;
+  block.camera_names = all_.camera_names;
+  block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
+  copy_frames(all_, first, block, 0, count);
+}
+
 MultiViewKeypoints2D read_all_blocks(Keypoints2DBlocks& blocks, int64_t block_frames) {
   SF_THROW_IF(block_frames < 1, "2D keypoints: blocks of {} frames", block_frames);
   const MultiViewKeypoints2D& h = blocks.header();

@@ -63,6 +63,18 @@ class Keypoints2DBlocks {
   virtual void finish() = 0;
 };
 
+/// Keypoints held in memory, handed out a block of frames at a time (a source read whole, a test's input).
+class MemoryKeypoints2DBlocks : public Keypoints2DBlocks {
+ public:
+  explicit MemoryKeypoints2DBlocks(MultiViewKeypoints2D keypoints);
+  const MultiViewKeypoints2D& header() const override { return header_; }
+  void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override;
+  void finish() override {}
+
+ private:
+  MultiViewKeypoints2D all_, header_;
+};
+
 /// Copies frames [from_first, from_first + count) of `from` (keypoints and person ids) over frames
 /// [to_first, to_first + count) of `to`; both must have the same cameras, persons and keypoints (else Error).
 void copy_frames(const MultiViewKeypoints2D& from, int64_t from_first, MultiViewKeypoints2D& to, int64_t to_first,

@@ -47,27 +47,17 @@ TEST(KeypointAgreement, MedianAndP95PerKeypoint) {
 }
 
 
-// Blocks of frames from memory (copy_frames), handed out forward.
-class VectorBlocks : public Keypoints2DBlocks {
+// MemoryKeypoints2DBlocks, counting its reads and whether it was finished.
+class CountingBlocks : public MemoryKeypoints2DBlocks {
  public:
-  explicit VectorBlocks(const MultiViewKeypoints2D& all) : all_(all), header_(all) {
-    header_.data.clear();
-    header_.person_ids.clear();
-  }
-  const MultiViewKeypoints2D& header() const override { return header_; }
+  using MemoryKeypoints2DBlocks::MemoryKeypoints2DBlocks;
   void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
-    block = header_;
-    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
-    copy_frames(all_, first, block, 0, count);
+    MemoryKeypoints2DBlocks::read(first, count, block);
     ++reads;
   }
   void finish() override { finished = true; }
   int reads = 0;
   bool finished = false;
-
- private:
-  const MultiViewKeypoints2D& all_;
-  MultiViewKeypoints2D header_;
 };
 
 TEST(Keypoints2DBlocks, CopyFramesAndReadAllBlocksGiveEveryFrameBack) {
@@ -77,7 +67,7 @@ TEST(Keypoints2DBlocks, CopyFramesAndReadAllBlocksGiveEveryFrameBack) {
   kp.camera_names = {"a", "b", "c"};
   for (size_t i = 0; i < kp.data.size(); ++i) kp.data[i] = float(i);
   for (size_t i = 0; i < kp.person_ids.size(); ++i) kp.person_ids[i] = int32_t(i % 7);
-  VectorBlocks blocks(kp);
+  CountingBlocks blocks(kp);
   const MultiViewKeypoints2D all = read_all_blocks(blocks, 4);
   EXPECT_EQ(blocks.reads, 3);
   EXPECT_TRUE(blocks.finished);

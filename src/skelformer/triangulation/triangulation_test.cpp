@@ -376,25 +376,19 @@ TEST(Sequence, FormatSummaryMentionsEveryCamera) {
 }
 
 
-// Keypoints2DBlocks over keypoints in memory, checking that the triangulation reads forward and finishes.
-class MemoryBlocks : public Keypoints2DBlocks {
+// MemoryKeypoints2DBlocks, checking that the triangulation reads forward and finishes.
+class MemoryBlocks : public MemoryKeypoints2DBlocks {
  public:
-  explicit MemoryBlocks(const MultiViewKeypoints2D& all) : all_(all), header_(all) {
-    header_.data.clear();
-    header_.person_ids.clear();
-  }
-  const MultiViewKeypoints2D& header() const override { return header_; }
+  explicit MemoryBlocks(const MultiViewKeypoints2D& all) : MemoryKeypoints2DBlocks(all), frames_(all.frames) {}
   void read(int64_t first, int64_t count, MultiViewKeypoints2D& block) override {
     EXPECT_EQ(first, next_);
     EXPECT_FALSE(finished);
     next_ = first + count;
-    block = header_;
-    block.resize(all_.cameras(), count, all_.persons, all_.num_keypoints);
-    copy_frames(all_, first, block, 0, count);
+    MemoryKeypoints2DBlocks::read(first, count, block);
     ++blocks;
   }
   void finish() override {
-    EXPECT_EQ(next_, all_.frames);
+    EXPECT_EQ(next_, frames_);
     finished = true;
     if (fail_at_finish) throw Error("blocks.npz: CRC mismatch (corrupt file)");
   }
@@ -402,9 +396,7 @@ class MemoryBlocks : public Keypoints2DBlocks {
   bool finished = false, fail_at_finish = false;
 
  private:
-  const MultiViewKeypoints2D& all_;
-  MultiViewKeypoints2D header_;
-  int64_t next_ = 0;
+  int64_t frames_ = 0, next_ = 0;
 };
 
 void expect_same_result(const TriangulationResult& a, const TriangulationResult& b) {
