@@ -45,11 +45,11 @@ if [ -z "$clip" ]; then
   exit 77
 fi
 mkdir "$tmp/poses" && cp "$clip" "$tmp/poses/"
-"$bin" regressor fit --data "$tmp/poses" --samples 3 --holdout 0.34 --iterations 10 --out "$tmp/body.npz" \
+"$bin" regressor fit --data "$tmp/poses" --samples 4 --holdout 0.25 --iterations 10 --out "$tmp/body.npz" \
   --pairs-out "$tmp/pairs.npz" >"$tmp/fit.txt"
 grep -q "^left_shoulder " "$tmp/fit.txt" || { echo "FAIL: no per-keypoint table"; cat "$tmp/fit.txt"; exit 1; }
 "$bin" body info "$tmp/body.npz" >"$tmp/info.txt"
 grep -q "wholebody65_anatomical" "$tmp/info.txt" || { echo "FAIL: the body lacks the anatomical regressor"; cat "$tmp/info.txt"; exit 1; }
-"$bin" regressor fit --pairs "$tmp/pairs.npz" --holdout 0.34 --iterations 5 --out "$tmp/body2.npz" >/dev/null
+"$bin" regressor fit --pairs "$tmp/pairs.npz" --holdout 0.25 --iterations 5 --out "$tmp/body2.npz" >/dev/null
 [ -s "$tmp/body2.npz" ] || { echo "FAIL: regressor fit --pairs wrote nothing"; exit 1; }
 echo "ok: detect on the studio and regressor fit"

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <map>
 
+#include "bench_studio.h"
 #include "command.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
@@ -260,8 +261,13 @@ int run_bench(const std::vector<std::string>& args) {
   speed->add_flag("--no-train", sp.no_train, "skip the training measurement");
   speed->add_option("--body", sp.body_name, "body model")->capture_default_str();
   speed->add_option("--out", sp.out, "also write the tables to this Markdown file");
+  StudioArgs st;
+  auto* studio = app.add_subcommand("studio", "the capture end to end on held-out mocap rendered by a synthetic studio, "
+                                    "against the truth (Markdown, CSV, PNG)");
+  add_studio_options(studio, st);
   if (int rc = parse_args(app, args); rc >= 0) return rc;
   if (accuracy->parsed()) return run_accuracy(acc);
+  if (studio->parsed()) return run_studio(st);
   if (speed->parsed()) return run_speed(sp);
   std::printf("threads: %d\n", at::get_num_threads());
   for (const auto& c : configs) {
@@ -291,6 +297,6 @@ int run_bench(const std::vector<std::string>& args) {
 
 }  // namespace
 SF_REGISTER_COMMAND("bench", "benchmarks (ik: network throughput; accuracy: noise / occlusion protocol; speed: solvers, "
-                    "pipeline, training)",
+                    "pipeline, training; studio: the capture against a synthetic studio's truth)",
                     run_bench);
 }  // namespace skelformer::cli

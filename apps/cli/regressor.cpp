@@ -131,7 +131,8 @@ int run_regressor(const std::vector<std::string>& args) {
   int64_t samples = 10000;
   double holdout = 0.2, time_limit = 0;
   uint64_t seed = 1;
-  bool learn_hands = false;
+  std::string rows = "validated";
+  double validation = 0.2;
   RegressorFitOptions ro;
   StudioRig rig;
   rig.distance = 3.0;
@@ -149,12 +150,17 @@ int run_regressor(const std::vector<std::string>& args) {
   fit->add_option("--models", models, "detector model directory (default: $SKELFORMER_MODELS, else <source>/models)");
   fit->add_option("--model", model, "pose landmark model")->check(CLI::IsMember({"lite", "full", "heavy"}))->capture_default_str();
   fit->add_option("--seed", seed, "random seed")->capture_default_str();
-  fit->add_flag("--learn-hands", learn_hands, "also replace the hand keypoints' rows (by default they keep the anatomical ones)");
+  fit->add_option("--rows", rows, "which keypoints take their learned row: validated (each one whose learned row lies "
+                 "closer to the detections of validation bodies the fit did not see), body (every non-hand keypoint) "
+                 "or all")->check(CLI::IsMember({"validated", "body", "all"}))->capture_default_str();
+  fit->add_option("--validation", validation, "with --rows validated: share of the fitted bodies set aside to choose "
+                  "the rows")->capture_default_str();
   fit->add_option("--pairs-out", pairs_out, "also save the (vertices, triangulated keypoints) pairs to this npz");
   fit->add_option("--pairs", pairs_in, "fit on pairs saved by --pairs-out instead of rendering");
   if (int rc = parse_args(app, args); rc >= 0) return rc;
 
   SF_THROW_IF(!(holdout > 0 && holdout < 1), "regressor fit: --holdout {} (expected in (0, 1))", holdout);
+  SF_THROW_IF(!(validation > 0 && validation < 1), "regressor fit: --validation {} (expected in (0, 1))", validation);
   SF_THROW_IF(data.empty() && pairs_in.empty(), "regressor fit: give --data (mocap for the poses) or --pairs");
   ro.validate();
   BodyModel body = load_body_model(body_name);
@@ -186,34 +192,48 @@ int run_regressor(const std::vector<std::string>& args) {
               p.vertices.size(1), body.num_vertices());
   const int64_t n_hold = std::max<int64_t>(1, static_cast<int64_t>(std::llround(holdout * N)));
   SF_THROW_IF(N - n_hold < 2, "regressor fit: {} bodies are too few (need at least 3)", N);
-  const int64_t n_fit = N - n_hold;
+  // Bodies [0, n_fit) are fitted, [n_fit, n_fit + n_val) choose the rows (--rows validated), the rest are held
+  // out for the report.
+  const int64_t n_val = rows == "validated" ? std::max<int64_t>(1, std::llround(validation * (N - n_hold))) : 0;
+  const int64_t n_fit = N - n_hold - n_val;
+  SF_THROW_IF(n_fit < 2, "regressor fit: {} bodies are too few for the fit, the validation and the held-out share", N);
   const auto& anat = body.keypoint_regressors.at(kLayout);
+  const auto anat_m = anat.matrix.to(torch::kCPU, torch::kFloat);
   auto res = fit_keypoint_regressor(p.vertices.slice(0, 0, n_fit), p.targets.slice(0, 0, n_fit),
-                                    p.weight.slice(0, 0, n_fit), anat.matrix.to(torch::kCPU, torch::kFloat), ro);
-  auto hv = p.vertices.slice(0, n_fit), ht = p.targets.slice(0, n_fit);
-  // The held-out targets through the same gate (around the anatomical keypoints), so that before and after
-  // are measured on the same targets.
-  auto hw = gate_targets(anat.matrix.to(torch::kCPU, torch::kFloat), hv, ht, p.weight.slice(0, n_fit), ro.outlier_m);
-  auto held_before = regressor_residuals(anat.matrix.to(torch::kCPU, torch::kFloat), hv, ht, hw);
-  auto held_after = regressor_residuals(res.matrix, hv, ht, hw);
-  // The hands keep their anatomical rows unless asked: on a held-out rendered motion the detector's hand points
-  // lay closer to the anatomical hand keypoints (docs/synth.md), the triangulated hand detections being the
-  // noisiest targets.
-  if (!learn_hands) {
+                                    p.weight.slice(0, 0, n_fit), anat_m, ro);
+  // Targets of bodies the fit did not see go through the same gate (around the anatomical keypoints), so that
+  // both rows are measured on the same targets.
+  auto gated = [&](int64_t begin, int64_t end) {
+    return gate_targets(anat_m, p.vertices.slice(0, begin, end), p.targets.slice(0, begin, end),
+                        p.weight.slice(0, begin, end), ro.outlier_m);
+  };
+  std::vector<bool> learned(anat.names.size(), true);
+  if (rows == "validated") {
+    const int64_t b = n_fit, e = n_fit + n_val;
+    auto c = choose_rows(res.matrix, anat_m, p.vertices.slice(0, b, e), p.targets.slice(0, b, e), gated(b, e));
+    res.matrix = c.matrix;
+    learned = c.learned;
+  } else if (rows == "body") {
+    // The hands keep their anatomical rows: the triangulated hand detections are the noisiest targets.
+    for (int k : body_part_keypoints(anat.names, "hands")) learned[k] = false;
     auto m = res.matrix.clone();
-    auto a = anat.matrix.to(torch::kCPU, torch::kFloat);
-    for (int k : body_part_keypoints(anat.names, "hands")) {
-      m[k].copy_(a[k]);
-      res.median_after_m[k] = res.median_before_m[k];
-      res.vertices_used[k] = NAN;  // the anatomical row
-    }
+    for (size_t k = 0; k < learned.size(); ++k)
+      if (!learned[k]) m[k].copy_(anat_m[k]);
     res.matrix = m;
-    held_after = regressor_residuals(res.matrix, hv, ht, hw);
   }
+  for (size_t k = 0; k < learned.size(); ++k)
+    if (!learned[k]) res.median_after_m[k] = res.median_before_m[k], res.vertices_used[k] = NAN;  // anatomical
+  auto hv = p.vertices.slice(0, N - n_hold), ht = p.targets.slice(0, N - n_hold);
+  auto hw = gated(N - n_hold, N);
+  auto held_before = regressor_residuals(anat_m, hv, ht, hw);
+  auto held_after = regressor_residuals(res.matrix, hv, ht, hw);
   auto found = (p.weight > 0).to(torch::kFloat).mean(0);
-  std::printf("regressor fit: %lld bodies (%lld fitted, %lld held out), T = %g\n", static_cast<long long>(N),
-              static_cast<long long>(n_fit), static_cast<long long>(n_hold), ro.temperature);
-  if (!learn_hands) std::printf("the hands keep the anatomical rows (vertices: nan; --learn-hands replaces them)\n");
+  std::printf("regressor fit: %lld bodies (%lld fitted, %lld choosing the rows, %lld held out), T = %g\n",
+              static_cast<long long>(N), static_cast<long long>(n_fit), static_cast<long long>(n_val),
+              static_cast<long long>(n_hold), ro.temperature);
+  const auto n_learned = std::count(learned.begin(), learned.end(), true);
+  std::printf("rows: %s; %lld of %zu keypoints take the learned row (vertices: nan = the anatomical row)\n",
+              rows.c_str(), static_cast<long long>(n_learned), learned.size());
   std::printf("median distance of the regressed keypoints from the triangulated detections (targets farther than "
               "%.0f mm from the anatomical keypoint left out as gross errors)\n", 1000 * ro.outlier_m);
   std::printf("%-18s %8s %9s %9s %12s %12s %12s %12s\n", "keypoint", "found %", "outlier %", "vertices",

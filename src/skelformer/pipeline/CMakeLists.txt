@@ -8,7 +8,7 @@ if(OpenCV_FOUND)
   list(APPEND SF_PIPELINE_PRIVATE_DEPS ${OpenCV_LIBS})
 endif()
 sf_add_library(NAME pipeline SOURCES ${SF_PIPELINE_SOURCES}
-  DEPS sf_detect sf_ik sf_io sf_render sf_triangulation sf_body sf_geometry sf_keypoints sf_camera sf_core_torch
+  DEPS sf_detect sf_ik sf_io sf_render sf_synth sf_triangulation sf_body sf_geometry sf_keypoints sf_camera sf_core_torch
   Eigen3::Eigen PRIVATE_DEPS ${SF_PIPELINE_PRIVATE_DEPS} TORCH)
 if(OpenCV_FOUND)
   target_compile_definitions(sf_pipeline PRIVATE SF_PIPELINE_WITH_OPENCV=1)

@@ -145,4 +145,25 @@ std::vector<double> regressor_residuals(const at::Tensor& matrix, const at::Tens
   return medians(matrix.to(torch::kFloat), vertices.to(torch::kFloat), y, w);
 }
 
+RowChoice choose_rows(const at::Tensor& learned, const at::Tensor& reference, const at::Tensor& vertices,
+                      const at::Tensor& targets, const at::Tensor& weight, double margin_m) {
+  check_shape(reference, {"K", "V"}, "reference", "choose_rows", /*finite=*/true);
+  check_shape(learned, {reference.size(0), reference.size(1)}, "learned", "choose_rows", /*finite=*/true);
+  SF_THROW_IF(!(margin_m >= 0), "choose_rows: margin must be >= 0, got {}", margin_m);
+  RowChoice c;
+  c.reference_m = regressor_residuals(reference, vertices, targets, weight);
+  c.learned_m = regressor_residuals(learned, vertices, targets, weight);
+  const int64_t K = reference.size(0);
+  c.matrix = reference.to(torch::kFloat).clone();
+  c.learned.assign(static_cast<size_t>(K), false);
+  for (int64_t k = 0; k < K; ++k) {
+    const double a = c.reference_m[k], b = c.learned_m[k];
+    if (std::isfinite(a) && std::isfinite(b) && b < a - margin_m) {
+      c.matrix[k].copy_(learned[k]);
+      c.learned[k] = true;
+    }
+  }
+  return c;
+}
+
 }  // namespace skelformer

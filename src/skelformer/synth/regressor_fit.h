@@ -59,4 +59,16 @@ at::Tensor gate_targets(const at::Tensor& reference, const at::Tensor& vertices,
 std::vector<double> regressor_residuals(const at::Tensor& matrix, const at::Tensor& vertices,
                                         const at::Tensor& targets, const at::Tensor& weight);
 
+/// Per keypoint, the row of `learned` or of `reference` (both [K, V]) that lies closer to the targets of a
+/// validation split (median distance over weight > 0; vertices [N, V, 3], targets [N, K, 3]): a learned row is
+/// kept only where it beats the reference by more than `margin_m` on bodies the fit did not see. A keypoint
+/// without validation targets keeps the reference row.
+struct RowChoice {
+  at::Tensor matrix;                          // [K, V] the chosen rows
+  std::vector<bool> learned;                  // [K] true: the learned row
+  std::vector<double> reference_m, learned_m;  // [K] the validation medians of both (NaN: no target)
+};
+RowChoice choose_rows(const at::Tensor& learned, const at::Tensor& reference, const at::Tensor& vertices,
+                      const at::Tensor& targets, const at::Tensor& weight, double margin_m = 0.0);
+
 }  // namespace skelformer

@@ -229,5 +229,34 @@ TEST(RegressorFit, GrossTargetErrorsAreGatedOut) {
   EXPECT_GT((raw.matrix - planted).abs().max().item<float>(), 0.05f);
 }
 
+TEST(RegressorFit, ALearnedRowIsKeptOnlyWhereItWinsOnValidationBodies) {
+  torch::manual_seed(5);
+  const int64_t N = 200, V = 20, K = 3;
+  auto verts = torch::randn({N, V, 3}) * 0.2;
+  auto truth = torch::zeros({K, V});
+  for (int64_t k = 0; k < K; ++k) truth[k][4 * k] = 0.5, truth[k][4 * k + 1] = 0.5;
+  auto targets = torch::einsum("kv,nvd->nkd", {truth, verts});
+  auto weight = torch::ones({N, K});
+  weight.select(1, 2).zero_();  // keypoint 2 has no validation target
+  // Reference: right for keypoint 0 only; learned: right for keypoint 1 only; both wrong for 2.
+  auto wrong = torch::zeros({K, V});
+  for (int64_t k = 0; k < K; ++k) wrong[k][4 * k + 2] = 1.0;
+  auto reference = wrong.clone(), learned = wrong.clone();
+  reference[0].copy_(truth[0]);
+  learned[1].copy_(truth[1]);
+  learned[2].copy_(truth[2]);
+  auto c = choose_rows(learned, reference, verts, targets, weight);
+  EXPECT_EQ(c.learned, (std::vector<bool>{false, true, false}));
+  EXPECT_TRUE(torch::equal(c.matrix[0], reference[0]));
+  EXPECT_TRUE(torch::equal(c.matrix[1], learned[1]));
+  EXPECT_TRUE(torch::equal(c.matrix[2], reference[2]));  // no target: the reference stays
+  EXPECT_TRUE(std::isnan(c.learned_m[2]));
+  EXPECT_LT(c.learned_m[1], 1e-6);
+  // A margin larger than the gain keeps the reference.
+  auto strict = choose_rows(learned, reference, verts, targets, weight, /*margin_m=*/10.0);
+  EXPECT_EQ(strict.learned, (std::vector<bool>{false, false, false}));
+  EXPECT_THROW(choose_rows(learned, reference.slice(0, 0, 2), verts, targets, weight), Error);
+}
+
 }  // namespace
 }  // namespace skelformer
