@@ -41,17 +41,9 @@ struct AccuracyArgs {
 
 // Up to `max_clips` clips, evenly spaced over the files of every --data path that match --clips.
 std::vector<PoseClip> read_bench_clips(const AccuracyArgs& a, const BodyModel& body) {
-  std::vector<std::string> files;
-  for (const auto& d : a.data)
-    for (const auto& f : motion_files(d))
-      if (a.clips.empty() || clip_matches(fs::path(f).stem().string(), a.clips)) files.push_back(f);
-  SF_THROW_IF(files.empty(), "bench accuracy: no motion file under --data {} matches --clips", fmt::join(a.data, " "));
-  std::vector<std::string> pick;
-  const int64_t n = static_cast<int64_t>(files.size());
-  const int64_t m = a.max_clips > 0 ? std::min(a.max_clips, n) : n;
-  for (int64_t i = 0; i < m; ++i) pick.push_back(files[(i * n) / m]);
   std::vector<PoseClip> clips;
-  for (const auto& f : pick) clips.push_back(read_pose_clip(f, body, 30.0));
+  for (const auto& f : pick_clip_files(a.data, a.clips, a.max_clips, "bench accuracy"))
+    clips.push_back(read_pose_clip(f, body, 30.0));
   return clips;
 }
 

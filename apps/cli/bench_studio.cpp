@@ -46,22 +46,29 @@ void add_studio_options(CLI::App* s, StudioArgs& a) {
                 "<clip>/studio, <clip>/capture")->required();
 }
 
+std::vector<std::string> pick_clip_files(const std::vector<std::string>& data, const std::vector<std::string>& patterns,
+                                         int64_t max_clips, const std::string& command) {
+  std::vector<std::string> files;
+  for (const auto& d : data)
+    for (const auto& f : motion_files(d))
+      if (patterns.empty() || clip_matches(fs::path(f).stem().string(), patterns)) files.push_back(f);
+  SF_THROW_IF(files.empty(), "{}: no motion file under --data {} matches --clips {}", command, fmt::join(data, " "),
+              patterns.empty() ? std::string("(all)") : fmt::format("{}", fmt::join(patterns, ",")));
+  const int64_t n = static_cast<int64_t>(files.size()), m = max_clips > 0 ? std::min(max_clips, n) : n;
+  std::vector<std::string> pick;
+  for (int64_t i = 0; i < m; ++i) pick.push_back(files[(i * n) / m]);
+  return pick;
+}
+
 namespace {
 
-// Up to max_clips of the matching files, evenly spaced, as motions of `frames` frames from their middle.
+// The chosen clips as motions of `frames` frames from their middle.
 std::vector<std::pair<std::string, MotionSequence>> read_studio_clips(const StudioArgs& a, const BodyModel& body) {
-  const auto patterns = a.clips.empty() ? default_validation_clips() : a.clips;
-  std::vector<std::string> files;
-  for (const auto& d : a.data)
-    for (const auto& f : motion_files(d))
-      if (clip_matches(fs::path(f).stem().string(), patterns)) files.push_back(f);
-  SF_THROW_IF(files.empty(), "bench studio: no motion file under --data {} matches the clips {}", fmt::join(a.data, " "),
-              fmt::join(patterns, ","));
-  const int64_t n = static_cast<int64_t>(files.size()), m = std::min(a.max_clips, n);
+  const auto files = pick_clip_files(a.data, a.clips.empty() ? default_validation_clips() : a.clips, a.max_clips,
+                                     "bench studio");
   std::vector<std::pair<std::string, MotionSequence>> out;
-  for (int64_t i = 0; i < m; ++i) {
-    const auto& f = files[(i * n) / m];
-    const PoseClip c = read_pose_clip(f, body, 30.0);
+  for (size_t i = 0; i < files.size(); ++i) {
+    const PoseClip c = read_pose_clip(files[i], body, 30.0);
     const int64_t F = c.rotations.size(0), len = std::min(a.frames, F), start = (F - len) / 2;
     MotionSequence s;
     s.poses = matrix_to_axis_angle(c.rotations.slice(0, start, start + len)).reshape({len, -1}).to(torch::kDouble);

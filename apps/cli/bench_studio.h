@@ -1,5 +1,6 @@
 // `skelformer bench studio`: the capture end to end against a synthetic studio's truth
-// (pipeline/studio_benchmark.h). Its options and run function, called from bench.cpp's subcommand table.
+// (pipeline/studio_benchmark.h). Its options and run function, called from bench.cpp's subcommand table, and
+// the clip choice that it shares with `bench accuracy`.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -21,6 +22,12 @@ struct StudioArgs {
 };
 
 void add_studio_options(CLI::App* sub, StudioArgs& a);
+
+/// The clips of `bench accuracy` and `bench studio`: up to `max_clips` (0 = all) of the motion files under `data`
+/// whose stem matches `patterns` (empty = every file), evenly spaced. Throws Error naming `command` when none
+/// matches.
+std::vector<std::string> pick_clip_files(const std::vector<std::string>& data, const std::vector<std::string>& patterns,
+                                         int64_t max_clips, const std::string& command);
 int run_studio(const StudioArgs& a);
 
 }  // namespace skelformer::cli

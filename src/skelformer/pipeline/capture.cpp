@@ -191,29 +191,6 @@ void write_motion_npz(const std::string& path, const MotionSequence& m, const st
   write_amass_npz(path, m, std::move(extra));
 }
 
-std::vector<FrameIssue> read_frame_issues(const std::string& path, int64_t frames) {
-  const Npz npz = read_npz(path);
-  std::vector<FrameIssue> out(static_cast<size_t>(frames), FrameIssue::kNone);
-  auto it = npz.find("frame_issue");
-  if (it == npz.end()) {
-    if (auto v = npz.find("valid"); v != npz.end()) {
-      const auto vals = v->second.to_ints();
-      SF_THROW_IF(static_cast<int64_t>(vals.size()) != frames, "{}: 'valid' has {} values for {} frames", path,
-                  vals.size(), frames);
-      for (int64_t t = 0; t < frames; ++t)
-        if (!vals[t]) out[t] = FrameIssue::kPoorFit;
-    }
-    return out;
-  }
-  const auto vals = it->second.to_ints();
-  SF_THROW_IF(static_cast<int64_t>(vals.size()) != frames, "{}: 'frame_issue' has {} values for {} frames", path,
-              vals.size(), frames);
-  for (int64_t t = 0; t < frames; ++t) {
-    SF_THROW_IF(vals[t] < 0 || vals[t] > 3, "{}: 'frame_issue' holds {} (expected 0..3)", path, vals[t]);
-    out[t] = static_cast<FrameIssue>(vals[t]);
-  }
-  return out;
-}
 
 void triangulation_stats(const Keypoints3D& k, CaptureSummary& s) {
   s.points = k.frames * k.num_keypoints;
@@ -259,6 +236,30 @@ std::string filter_description(const CaptureOptions& o) {
 }
 
 }  // namespace
+
+std::vector<FrameIssue> read_frame_issues(const std::string& path, int64_t frames) {
+  const Npz npz = read_npz(path);
+  std::vector<FrameIssue> out(static_cast<size_t>(frames), FrameIssue::kNone);
+  auto it = npz.find("frame_issue");
+  if (it == npz.end()) {
+    if (auto v = npz.find("valid"); v != npz.end()) {
+      const auto vals = v->second.to_ints();
+      SF_THROW_IF(static_cast<int64_t>(vals.size()) != frames, "{}: 'valid' has {} values for {} frames", path,
+                  vals.size(), frames);
+      for (int64_t t = 0; t < frames; ++t)
+        if (!vals[t]) out[t] = FrameIssue::kPoorFit;
+    }
+    return out;
+  }
+  const auto vals = it->second.to_ints();
+  SF_THROW_IF(static_cast<int64_t>(vals.size()) != frames, "{}: 'frame_issue' has {} values for {} frames", path,
+              vals.size(), frames);
+  for (int64_t t = 0; t < frames; ++t) {
+    SF_THROW_IF(vals[t] < 0 || vals[t] > 3, "{}: 'frame_issue' holds {} (expected 0..3)", path, vals[t]);
+    out[t] = static_cast<FrameIssue>(vals[t]);
+  }
+  return out;
+}
 
 CaptureSummary run_capture(const CaptureOptions& opt) {
   SF_THROW_IF(opt.out_dir.empty(), "capture: no output folder (--out)");

@@ -99,6 +99,11 @@ CaptureSummary run_capture(const CaptureOptions& options);
 /// registered.
 std::vector<FrameIssue> keypoint_frame_issues(const Keypoints3D& k, int min_body_keypoints, bool require_legs = true);
 
+/// Per frame of motion.npz at `path` (`frames` frames): its `frame_issue` codes, or from `valid` alone (0 ->
+/// kPoorFit) in a file written before the codes existed, or kNone everywhere when it has neither. Throws Error
+/// naming the file for a wrong length or an unknown code.
+std::vector<FrameIssue> read_frame_issues(const std::string& path, int64_t frames);
+
 /// The export frame (io/export_frame.h) of the scene: the shortest-arc rotation taking `up` to +Y and, when the
 /// floor was estimated, the shift that puts it at y = 0.
 ExportFrame capture_export_frame(const CaptureScene& scene);

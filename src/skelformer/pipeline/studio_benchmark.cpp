@@ -10,8 +10,6 @@
 #include "skelformer/body/body.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
-#include "skelformer/core/npy.h"
-#include "skelformer/core/tensor_npy.h"
 #include "skelformer/geometry/metrics.h"
 #include "skelformer/ik/mirroring.h"
 #include "skelformer/io/keypoints3d_io.h"
@@ -96,10 +94,9 @@ StudioBenchmarkResult run_studio_benchmark(const BodyModel& body, const MotionSe
   const MotionSequence got = read_amass_npz(paths.motion);
   SF_THROW_IF(got.num_frames() != r.frames, "bench studio: the capture of '{}' has {} frames, the motion {}", name,
               got.num_frames(), r.frames);
-  const Npz z = read_npz(paths.motion);
-  auto valid = npy_to_tensor(npz_get(z, "valid", paths.motion, "[F] uint8"), paths.motion + ":valid").ne(0);
-  SF_THROW_IF(valid.numel() != r.frames, "bench studio: {}: valid has {} entries, expected {}", paths.motion,
-              valid.numel(), r.frames);
+  auto valid = torch::empty({r.frames}, torch::kBool);  // [F] solved from data
+  const auto issues = read_frame_issues(paths.motion, r.frames);
+  for (int64_t t = 0; t < r.frames; ++t) valid[t] = issues[t] == FrameIssue::kNone;
   r.valid_frames = valid.sum().item<int64_t>();
 
   const Keypoints3D k3 = read_keypoints3d_npz(paths.keypoints3d);

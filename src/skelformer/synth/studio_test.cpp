@@ -161,16 +161,21 @@ TEST(Studio, FolderHoldsCalibrationTruthAndImagesAndIsRenamedAtTheEnd) {
   fs::remove_all(dir);
 }
 
+// Random vertices [N, V, 3] (times `scale`) and the targets [N, K, 3] that the regressor `planted` [K, V] gives.
+std::pair<at::Tensor, at::Tensor> planted_pairs(const at::Tensor& planted, int64_t N, double scale = 1.0) {
+  auto verts = torch::randn({N, planted.size(1), 3}) * scale;
+  return {verts, torch::einsum("kv,nvd->nkd", {planted, verts})};
+}
+
 TEST(RegressorFit, RecoversAPlantedSoftmaxRegressor) {
   torch::manual_seed(3);
   const int64_t N = 400, V = 30, K = 4;
-  auto verts = torch::randn({N, V, 3});
   // Planted: each keypoint mixes 3 vertices.
   auto planted = torch::zeros({K, V});
   for (int64_t k = 0; k < K; ++k) {
     planted[k][3 * k] = 0.6, planted[k][3 * k + 7] = 0.3, planted[k][3 * k + 13] = 0.1;
   }
-  auto targets = torch::einsum("kv,nvd->nkd", {planted, verts});
+  auto [verts, targets] = planted_pairs(planted, N);
   auto weight = torch::ones({N, K});
   weight[0][0] = 0;                 // a missing target
   targets[0][0] = torch::full({3}, NAN);  // ... whose value must not matter
@@ -206,10 +211,9 @@ TEST(RegressorFit, RecoversAPlantedSoftmaxRegressor) {
 TEST(RegressorFit, GrossTargetErrorsAreGatedOut) {
   torch::manual_seed(4);
   const int64_t N = 300, V = 30, K = 3;
-  auto verts = torch::randn({N, V, 3}) * 0.3;
   auto planted = torch::zeros({K, V});
   for (int64_t k = 0; k < K; ++k) planted[k][5 * k] = 0.7, planted[k][5 * k + 2] = 0.3;
-  auto targets = torch::einsum("kv,nvd->nkd", {planted, verts});
+  auto [verts, targets] = planted_pairs(planted, N, 0.3);
   // 5 % of the targets are gross errors, 5 m off.
   auto bad = torch::rand({N, K}) < 0.05;
   targets.select(2, 0).add_(bad.to(torch::kFloat) * 5.0);
@@ -232,10 +236,9 @@ TEST(RegressorFit, GrossTargetErrorsAreGatedOut) {
 TEST(RegressorFit, ALearnedRowIsKeptOnlyWhereItWinsOnValidationBodies) {
   torch::manual_seed(5);
   const int64_t N = 200, V = 20, K = 3;
-  auto verts = torch::randn({N, V, 3}) * 0.2;
   auto truth = torch::zeros({K, V});
   for (int64_t k = 0; k < K; ++k) truth[k][4 * k] = 0.5, truth[k][4 * k + 1] = 0.5;
-  auto targets = torch::einsum("kv,nvd->nkd", {truth, verts});
+  auto [verts, targets] = planted_pairs(truth, N, 0.2);
   auto weight = torch::ones({N, K});
   weight.select(1, 2).zero_();  // keypoint 2 has no validation target
   // Reference: right for keypoint 0 only; learned: right for keypoint 1 only; both wrong for 2.
