@@ -46,7 +46,7 @@ endif()
 # Where the tests find ../shared/data (skipped with a message when it is absent).
 set(SKELFORMER_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Real data beside the project")
 
-# Modules, lowest row first (see docs/ARCHITECTURE.md). Each folder declares its own target.
+# Modules, lowest row first (see docs/architecture.md). Each folder declares its own target.
 set(SF_MODULES core geometry keypoints camera triangulation body io render detect fit ik train synth pipeline eval testing)
 foreach(m ${SF_MODULES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/skelformer/${m}/CMakeLists.txt)

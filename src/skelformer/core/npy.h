@@ -1,4 +1,4 @@
-// NumPy .npy and .npz files, the container of every file contract (docs/ARCHITECTURE.md).
+// NumPy .npy and .npz files, the container of every file contract (docs/architecture.md).
 //
 // Reads: float16/32/64, int8..64, uint8..64, bool, fixed-width unicode ('<U') and byte strings ('S'), C or
 // Fortran order (Fortran is converted to C order), either byte order (converted to little endian). npz members

@@ -1,4 +1,4 @@
-// The 3D-keypoint npz of docs/ARCHITECTURE.md (what `skelformer triangulate` writes and `skelformer ik` reads):
+// The 3D-keypoint npz of docs/architecture.md (what `skelformer triangulate` writes and `skelformer solve` reads):
 //   keypoints  [F, K, 3] float32, metres, world frame; NaN where the keypoint is missing
 //   confidence [F, K]    float32 in [0, 1]; 0 = missing (the keypoint is then NaN, never a zero point)
 //   layout     0-d string, a registered layout name (skelformer/keypoints/layout.h) or a custom name

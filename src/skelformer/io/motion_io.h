@@ -1,4 +1,4 @@
-// AMASS-format motion sequences (npz), read and written. The IK results npz of docs/ARCHITECTURE.md is an AMASS
+// AMASS-format motion sequences (npz), read and written. The IK results npz of docs/architecture.md is an AMASS
 // sequence plus per-frame betas, joints and optional vertices, so one struct serves both.
 //
 // Read (AMASS layouts):
