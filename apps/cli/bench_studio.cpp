@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "command.h"
+#include "fit_flags.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
@@ -34,9 +35,11 @@ void add_studio_options(CLI::App* s, StudioArgs& a) {
   s->add_option("--distance", a.distance, "ring radius (m)")->capture_default_str();
   s->add_option("--shape", a.shape, "the rendered bodies' betas: random (N(0, 1), seeded per clip) or zero")
       ->check(CLI::IsMember({"random", "zero"}))->capture_default_str();
+  a.model = DetectorOptions{}.pose_model;
   s->add_option("--model", a.model, "pose landmark model")->check(CLI::IsMember({"lite", "full", "heavy"}))
       ->capture_default_str();
   s->add_option("--models", a.models, "detector model directory (default: $SKELFORMER_MODELS, else <source>/models)");
+  a.fit.add_to(s);
   s->add_option("--weights", a.weights, "IK weights (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
   s->add_option("--body", a.body_name, "body model of the studio and the capture: 'default' or an npz")
       ->capture_default_str();
@@ -102,6 +105,7 @@ int run_studio(const StudioArgs& a) {
   o.capture.detector.pose_model = a.model;
   o.capture.weights_path = resolve_weights_path(a.weights, SKELFORMER_SOURCE_DIR);
   o.capture.body = a.body_name;
+  a.fit.apply(o.capture.solve);
   o.work_dir = a.out;
   o.keep_images = a.keep_images;
   std::vector<StudioBenchmarkResult> results;

@@ -9,16 +9,19 @@
 #include <string>
 #include <vector>
 
+#include "fit_flags.h"
+
 namespace skelformer::cli {
 
 struct StudioArgs {
   std::vector<std::string> data, clips;
-  std::string out, weights, body_name = "default", models, model = "full", shape = "random", resolution = "1920x1080";
+  std::string out, weights, body_name = "default", models, model, shape = "random", resolution = "1920x1080";
   int64_t max_clips = 4, frames = 90;
   int cameras = 4;
   double distance = 3.5;
   uint64_t seed = 1;
   bool keep_images = false;
+  FitFlags fit;  // the capture's solve fits (same flags as solve and capture)
 };
 
 void add_studio_options(CLI::App* sub, StudioArgs& a);

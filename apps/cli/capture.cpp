@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "command.h"
+#include "fit_flags.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/detect/wholebody_detector.h"
@@ -20,7 +21,8 @@ int run_capture_command(const std::vector<std::string>& args) {
                "overlay/ (docs/capture.md).",
                "skelformer capture"};
   CaptureOptions o;
-  std::string from = "detect", model = "full", hand_model = "full", models, selection = "combinations";
+  std::string from = "detect", model = DetectorOptions{}.pose_model, hand_model = DetectorOptions{}.hand_model,
+              models, selection = "combinations";
   bool no_hands = false, no_json = false, no_filter = false, no_mirror = false;
   app.add_option("--calib", o.calibration, "Calibration: Pose2Sim/anipose/FreeMoCap .toml, EasyMocap intri.yml/extri.yml "
                                            "(or their folder), OpenCV .yml/.xml, or .json")->required();
@@ -69,6 +71,8 @@ int run_capture_command(const std::vector<std::string>& args) {
   app.add_option("--weights", o.weights_path, "IK weights (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
   app.add_option("--body", o.body, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   app.add_flag("--no-mirror", no_mirror, "turn solve's mirror test off (faster, less accurate)");
+  FitFlags fit;
+  fit.add_to(&app);
   bool legs_optional = false;
   app.add_option("--min-keypoints", o.min_body_keypoints, "a frame is solved when at least this many of the 12 torso and "
                  "limb keypoints (shoulders, elbows, wrists, hips, knees, ankles) are triangulated")->capture_default_str();
@@ -108,6 +112,7 @@ int run_capture_command(const std::vector<std::string>& args) {
   o.filter = !no_filter;
   o.require_legs = !legs_optional;
   o.solve.mirror_test = !no_mirror;
+  fit.apply(o.solve);
   o.openpose_json = !no_json;
   if (!o.videos.empty() && o.from == CaptureStage::kDetect) {
     o.detector.models_dir = resolve_models_dir(models, std::string(SKELFORMER_SOURCE_DIR) + "/models");

@@ -72,14 +72,16 @@ int run_detect(const std::vector<std::string>& args) {
   CLI::App app{"Detects wholebody65 2D keypoints (BlazePose + hand landmarks) in each camera's video.\n"
                "Writes <out>/<video stem>_json/ (OpenPose-style JSON per frame) and <out>/keypoints2d.npz."};
   std::vector<std::string> videos;
-  std::string out, model = "full", hand_model = "full", models;
+  std::string out, model = skelformer::DetectorOptions{}.pose_model,
+              hand_model = skelformer::DetectorOptions{}.hand_model, models;
   bool no_hands = false, no_json = false;
   int64_t frames = 0;
   app.add_option("--videos", videos, "one video (mp4, avi, ...) or image folder per camera, frame-aligned")
       ->required()
       ->expected(1, -1);
   app.add_option("--out", out, "output directory")->required();
-  app.add_option("--model", model, "pose landmark model")->check(CLI::IsMember({"lite", "full", "heavy"}));
+  app.add_option("--model", model, "pose landmark model")->check(CLI::IsMember({"lite", "full", "heavy"}))
+      ->capture_default_str();
   app.add_flag("--no-hands", no_hands, "skip the hand landmark model (hand points come from the pose only)");
   app.add_option("--hand-model", hand_model, "hand landmark model")->check(CLI::IsMember({"full", "lite"}));
   app.add_option("--models", models,

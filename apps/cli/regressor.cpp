@@ -127,7 +127,7 @@ int run_regressor(const std::vector<std::string>& args) {
   app.require_subcommand(1);
   auto* fit = app.add_subcommand("fit", "render posed bodies, detect, triangulate, fit a softmax regressor, write the body");
   std::vector<std::string> data;
-  std::string out, body_name = "default", models, model = "full", pairs_in, pairs_out;
+  std::string out, body_name = "default", models, model = DetectorOptions{}.pose_model, pairs_in, pairs_out;
   int64_t samples = 10000;
   double holdout = 0.2, time_limit = 0;
   uint64_t seed = 1;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
+#include "fit_flags.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
@@ -60,10 +61,8 @@ int run_solve(const std::vector<std::string>& args) {
   int optim_iterations = defaults.optim.iterations;
   int64_t optim_batch = defaults.optim.batch;
   double optim_sigma = defaults.optim.sigma_m;
-  bool no_mirror = false, vertices = false, no_root_fit = false, no_shape_fit = false;
-  double shape_prior = SolveOptions{}.shape_prior, pose_prior = SolveOptions{}.pose_prior;
-  int pose_iterations = SolveOptions{}.pose_iterations;
-  bool refine_hands = false;
+  bool no_mirror = false, vertices = false;
+  FitFlags fit;
   int64_t batch = 1024;
   double min_conf = 0.0;
   app.add_option("--keypoints", in, "3D keypoints npz (keypoints [F,K,3], confidence [F,K], layout, fps)")->required();
@@ -71,15 +70,7 @@ int run_solve(const std::vector<std::string>& args) {
   app.add_option("--weights", weights, "weights file (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
   app.add_option("--body", body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
   app.add_flag("--no-mirror", no_mirror, "turn the mirror test off (about twice as fast, less accurate)");
-  app.add_flag("--no-root-fit", no_root_fit, "keep the network's root rotation (fit the translation only)");
-  app.add_flag("--no-shape-fit", no_shape_fit, "use the network's mean betas (no least-squares sequence shape)");
-  app.add_option("--shape-prior", shape_prior, "weight of the network's betas in the shape fit (m^2)")
-      ->capture_default_str();
-  app.add_option("--pose-iterations", pose_iterations, "Levenberg-Marquardt steps fitting the body pose to the keypoints (0 = "
-                 "the network's pose)")->capture_default_str();
-  app.add_option("--pose-prior", pose_prior, "weight of the network's rotations in that fit (m^2/rad^2; 0 = from the estimated keypoint noise)")
-      ->capture_default_str();
-  app.add_flag("--refine-hands", refine_hands, "refine the finger joints too (noisy finger keypoints: off by default)");
+  fit.add_to(&app);
   app.add_option("--solver", solver_name, "transformer | optim (SMPLify-style fit from the mean pose) | optim-temporal "
                  "(with a smoothness term) | transformer+refine (the transformer, then the temporal fit from its answer)")
       ->capture_default_str();
@@ -135,12 +126,7 @@ int run_solve(const std::vector<std::string>& args) {
   so.vertices = vertices;
   so.batch = batch;
   so.min_confidence = min_conf;
-  so.refine_root = !no_root_fit;
-  so.fit_shape = !no_shape_fit;
-  so.shape_prior = shape_prior;
-  so.pose_iterations = pose_iterations;
-  so.pose_prior = pose_prior;
-  so.refine_hands = refine_hands;
+  fit.apply(so);
   log_info(fmt::format("solve: {} frames of '{}' with {}, solver {} (mirror test {})", k.frames, k.layout, wpath,
                        so.solver, so.mirror_test ? "on" : "off"));
   const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

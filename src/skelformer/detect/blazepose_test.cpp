@@ -7,6 +7,7 @@
 #include <torch/torch.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
@@ -168,6 +169,57 @@ TEST(WholeBodyDetector, HandsLandNearThePoseWrists) {
   at::Tensor toe = r.keypoints[wb.index("left_small_toe")];
   EXPECT_EQ(toe[2].item<float>(), 0.0f);
   EXPECT_TRUE(std::isnan(toe[0].item<float>()));
+}
+
+// detect_videos runs the cameras in parallel, one group of cameras per thread. A camera's keypoints must not
+// depend on which cameras share its run or its group (three cameras on two threads make groups of two and one;
+// the same cameras in another order and number make other groups), and must be those of one camera after
+// another on one thread up to rounding: LibTorch's kernels round differently inside a parallel region than on
+// one or two threads outside it, and the frame-to-frame tracking carries such differences on, so that run is
+// compared by its median.
+TEST(WholeBodyDetector, CamerasInParallelKeepEachCamerasFramesAndTrack) {
+  REQUIRE_MODELS();
+  const std::string demo = std::string(SKELFORMER_SOURCE_DIR) + "/data/demo";
+  if (!fs::exists(demo + "/cam01.mp4")) GTEST_SKIP() << "data/demo absent";
+  DetectorOptions opt;
+  opt.models_dir = models_dir();
+  WholeBodyDetector det(opt);
+  const std::string a = demo + "/cam01.mp4", b = demo + "/cam02.mp4", c = demo + "/cam03.mp4";
+  constexpr int64_t kFrames = 3;
+  const int threads = at::get_num_threads();
+  at::set_num_threads(2);
+  const MultiViewKeypoints2D abc = detect_videos(det, {a, b, c}, kFrames);
+  const MultiViewKeypoints2D ca = detect_videos(det, {c, a}, kFrames);
+  at::set_num_threads(1);
+  const MultiViewKeypoints2D serial = detect_videos(det, {a, b, c}, kFrames);
+  at::set_num_threads(threads);
+
+  ASSERT_EQ(abc.cameras(), 3);
+  ASSERT_EQ(abc.frames, kFrames);
+  ASSERT_EQ(ca.frames, kFrames);
+  ASSERT_EQ(serial.frames, kFrames);
+  EXPECT_EQ(abc.camera_names, (std::vector<std::string>{"cam01", "cam02", "cam03"}));
+  EXPECT_EQ(ca.camera_names, (std::vector<std::string>{"cam03", "cam01"}));
+  auto same = [](const float* x, const float* y) {
+    for (int i = 0; i < 65 * 3; ++i)
+      if (!(x[i] == y[i] || (std::isnan(x[i]) && std::isnan(y[i])))) return false;
+    return true;
+  };
+  std::vector<double> diff;
+  for (int64_t f = 0; f < kFrames; ++f) {
+    for (int64_t cam = 0; cam < 3; ++cam) ASSERT_EQ(abc.person_id(cam, f, 0), 0) << cam << " " << f;
+    EXPECT_TRUE(same(abc.at(0, f, 0, 0), ca.at(1, f, 0, 0))) << "cam01, frame " << f;
+    EXPECT_TRUE(same(abc.at(2, f, 0, 0), ca.at(0, f, 0, 0))) << "cam03, frame " << f;
+    for (int64_t cam = 0; cam < 3; ++cam) {
+      const float *x = abc.at(cam, f, 0, 0), *y = serial.at(cam, f, 0, 0);
+      for (int k = 0; k < 23; ++k)  // body and feet
+        if (x[3 * k + 2] > 0.5f && y[3 * k + 2] > 0.5f)
+          diff.push_back(std::hypot(x[3 * k] - y[3 * k], x[3 * k + 1] - y[3 * k + 1]));
+    }
+  }
+  ASSERT_GT(diff.size(), 60u);
+  std::nth_element(diff.begin(), diff.begin() + diff.size() / 2, diff.end());
+  EXPECT_LT(diff[diff.size() / 2], 1.0) << "median px between two threads and one";
 }
 
 }  // namespace

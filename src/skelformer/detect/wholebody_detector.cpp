@@ -3,12 +3,17 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "skelformer/core/batch_parallel.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
 #include "skelformer/io/video_io.h"
@@ -144,36 +149,58 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
   out.fps = readers[0].fps();
   for (size_t c = 0; c < readers.size(); ++c) out.camera_names[c] = readers[c].stem();
 
+  // The cameras are independent (each has its own reader and track), so they run in parallel: one contiguous
+  // group of cameras per thread, each group frame by frame (for_each_batch_part, single-threaded BLAS and
+  // operators inside), instead of one camera after another with operator threading that these small graphs do
+  // not use. The keypoints are the same as a sequential run's: each camera sees the same frames in the same
+  // order. delivered[c] is the number of frames camera c produced; a camera that ends early stops every group
+  // at that frame.
+  const int64_t C = static_cast<int64_t>(readers.size());
   std::vector<PoseTrack> tracks(readers.size());
+  std::vector<int64_t> delivered(readers.size(), 0);
+  std::atomic<int64_t> limit{frames};
+  std::atomic<bool> failed{false};
+  std::atomic<int64_t> views_done{0};  // camera frames done; the progress bar shows views_done / C frames
+  std::mutex progress_mutex;
   Progress progress("detect", frames, "frames");
-  cv::Mat frame;
-  int64_t done = frames;
-  for (int64_t f = 0; f < frames; ++f) {
-    bool ended = false;
-    for (size_t c = 0; c < readers.size(); ++c) {
-      if (!readers[c].read(frame)) {
-        log_warn(fmt::format("{} ended after {} frames", readers[c].path(), f));
-        ended = true;
-        break;
+  auto run_group = [&](int64_t /*group*/, int64_t c0, int64_t c1) {
+    cv::Mat frame;
+    for (int64_t f = 0; f < limit.load() && !failed.load(); ++f) {
+      for (int64_t c = c0; c < c1; ++c) {
+        if (!readers[c].read(frame)) {
+          log_warn(fmt::format("{} ended after {} frames", readers[c].path(), f));
+          int64_t cur = limit.load();
+          while (f < cur && !limit.compare_exchange_weak(cur, f)) {
+          }
+          return;
+        }
+        WholeBodyFrame r;
+        try {
+          r = det.process(frame, tracks[c]);
+        } catch (...) {
+          failed = true;
+          throw;
+        }
+        delivered[c] = f + 1;
+        ++views_done;
+        if (!r.person) continue;
+        out.person_id(c, f, 0) = 0;
+        at::Tensor k = r.keypoints.contiguous();
+        std::copy(k.data_ptr<float>(), k.data_ptr<float>() + 65 * 3, out.at(c, f, 0, 0));
       }
-      WholeBodyFrame r = det.process(frame, tracks[c]);
-      if (!r.person) continue;
-      out.person_id(static_cast<int64_t>(c), f, 0) = 0;
-      at::Tensor k = r.keypoints.contiguous();
-      std::copy(k.data_ptr<float>(), k.data_ptr<float>() + 65 * 3, out.at(static_cast<int64_t>(c), f, 0, 0));
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      progress.set(views_done.load() / C);
     }
-    if (ended) {
-      done = f;
-      break;
-    }
-    progress.advance();
-  }
+  };
+  if (for_each_batch_part(C, 1, run_group) == 0) run_group(0, 0, C);
   progress.finish();
+  int64_t done = frames;
+  for (int64_t d : delivered) done = std::min(done, d);
   if (done < frames) {
     // Keep only the frames every camera delivered, moved down in place ([C, F, P, K, 3] is camera-major, so each
     // camera's first `done` frames move to a lower offset), instead of into a second array of the whole capture;
     // the arrays keep their capacity (shrinking would copy them).
-    const int64_t C = out.cameras(), per_frame = out.persons * out.num_keypoints * 3;
+    const int64_t per_frame = out.persons * out.num_keypoints * 3;
     for (int64_t c = 1; c < C; ++c) {
       std::copy(out.data.begin() + c * frames * per_frame, out.data.begin() + (c * frames + done) * per_frame,
                 out.data.begin() + c * done * per_frame);

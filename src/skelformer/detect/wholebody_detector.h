@@ -22,7 +22,7 @@ namespace skelformer {
 
 struct DetectorOptions {
   std::string models_dir;              // holds blazepose-*.json/.bin, handlandmark-*.json/.bin
-  std::string pose_model = "full";     // lite | full | heavy
+  std::string pose_model = "heavy";    // lite | full | heavy (the default: the most accurate, docs/detect.md)
   bool hands = true;
   std::string hand_model = "full";     // full | lite
   float min_detection_score = 0.5f;    // person detector
