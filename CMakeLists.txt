@@ -47,7 +47,7 @@ endif()
 set(SKELFORMER_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Real data beside the project")
 
 # Modules, lowest row first (see docs/architecture.md). Each folder declares its own target.
-set(SF_MODULES core geometry keypoints camera triangulation body io render detect fit ik train synth pipeline eval testing)
+set(SF_MODULES core geometry keypoints camera triangulation body io render detect fit ik train synth pipeline)
 foreach(m ${SF_MODULES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/skelformer/${m}/CMakeLists.txt)
     add_subdirectory(src/skelformer/${m})

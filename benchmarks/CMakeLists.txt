@@ -2,7 +2,7 @@
 file(GLOB SF_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
 set(SF_BENCH_LIBS)
 foreach(m ${SF_MODULES})
-  if(TARGET sf_${m} AND NOT m STREQUAL "testing")
+  if(TARGET sf_${m})
     list(APPEND SF_BENCH_LIBS sf_${m})
   endif()
 endforeach()

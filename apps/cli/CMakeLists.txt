@@ -7,7 +7,7 @@ target_compile_definitions(skelformer PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_S
 # Every module library that exists is linked; commands include what they use.
 set(SF_CLI_LIBS)
 foreach(m ${SF_MODULES})
-  if(TARGET sf_${m} AND NOT m STREQUAL "testing")
+  if(TARGET sf_${m})
     list(APPEND SF_CLI_LIBS sf_${m})
   endif()
 endforeach()
