@@ -1,6 +1,7 @@
-// The batch split shared by the IK network's inference and training: one contiguous part of the batch per
-// intra-op thread, each part run whole on its thread with single-threaded BLAS (blas_threads.h). Operator-level
-// threading inside such small networks gains little; splitting the batch scales with the cores.
+// The batch split shared by the IK network's inference and training and by detect's cameras
+// (detect_videos): one contiguous part of the batch per intra-op thread, each part run whole on its thread with
+// single-threaded BLAS (blas_threads.h). Operator-level threading inside such small networks gains little;
+// splitting the batch scales with the cores.
 // Needs the caller compiled with OpenMP (at::parallel_for is a header template; docs/architecture.md).
 #pragma once
 

@@ -152,9 +152,10 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
   // The cameras are independent (each has its own reader and track), so they run in parallel: one contiguous
   // group of cameras per thread, each group frame by frame (for_each_batch_part, single-threaded BLAS and
   // operators inside), instead of one camera after another with operator threading that these small graphs do
-  // not use. The keypoints are the same as a sequential run's: each camera sees the same frames in the same
-  // order. delivered[c] is the number of frames camera c produced; a camera that ends early stops every group
-  // at that frame.
+  // not use. Each camera sees the same frames in the same order as in a sequential run (the values agree up to
+  // LibTorch's rounding, which differs inside a parallel region; docs/detect.md). delivered[c] is the number of
+  // frames camera c produced; a camera that ends early stops every group at that frame, and a group that fails
+  // stops the others (for_each_batch_part rethrows its error).
   const int64_t C = static_cast<int64_t>(readers.size());
   std::vector<PoseTrack> tracks(readers.size());
   std::vector<int64_t> delivered(readers.size(), 0);
@@ -163,7 +164,7 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
   std::atomic<int64_t> views_done{0};  // camera frames done; the progress bar shows views_done / C frames
   std::mutex progress_mutex;
   Progress progress("detect", frames, "frames");
-  auto run_group = [&](int64_t /*group*/, int64_t c0, int64_t c1) {
+  auto detect_group = [&](int64_t c0, int64_t c1) {
     cv::Mat frame;
     for (int64_t f = 0; f < limit.load() && !failed.load(); ++f) {
       for (int64_t c = c0; c < c1; ++c) {
@@ -174,13 +175,7 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
           }
           return;
         }
-        WholeBodyFrame r;
-        try {
-          r = det.process(frame, tracks[c]);
-        } catch (...) {
-          failed = true;
-          throw;
-        }
+        const WholeBodyFrame r = det.process(frame, tracks[c]);
         delivered[c] = f + 1;
         ++views_done;
         if (!r.person) continue;
@@ -190,6 +185,14 @@ MultiViewKeypoints2D detect_videos(const WholeBodyDetector& det, const std::vect
       }
       std::lock_guard<std::mutex> lock(progress_mutex);
       progress.set(views_done.load() / C);
+    }
+  };
+  auto run_group = [&](int64_t /*group*/, int64_t c0, int64_t c1) {
+    try {
+      detect_group(c0, c1);
+    } catch (...) {
+      failed = true;
+      throw;
     }
   };
   if (for_each_batch_part(C, 1, run_group) == 0) run_group(0, 0, C);
