@@ -6,6 +6,10 @@ option(SKELFORMER_BUILD_APPS "Build the skelformer CLI" ON)
 option(SKELFORMER_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(SKELFORMER_WITH_CUDA "Expect a CUDA-enabled LibTorch (tests named *_CUDA then run)" OFF)
 option(SKELFORMER_USE_PCH "Precompile torch/torch.h per target (much faster builds)" ON)
+# The kernels of the network and the fits (sf_ik's fused attention, sf_runtime) are compiled for the build
+# machine's CPU: with AVX2/FMA they run about twice as fast as with the x86-64 baseline. The project is built where
+# it runs (README), so this is safe; turn it off for a portable binary.
+option(SKELFORMER_NATIVE_KERNELS "compile the network and fit kernels with -march=native" ON)
 option(SKELFORMER_FUZZ "Build the libFuzzer targets of the file parsers (clang; fuzz/, docs/fuzzing.md)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -47,7 +51,7 @@ endif()
 set(SKELFORMER_SHARED_DATA "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH "Real data beside the project")
 
 # Modules, lowest row first (see docs/architecture.md). Each folder declares its own target.
-set(SF_MODULES core geometry keypoints camera triangulation body io render detect fit ik train synth pipeline)
+set(SF_MODULES core geometry keypoints camera triangulation body io runtime render detect fit ik train synth pipeline)
 foreach(m ${SF_MODULES})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/skelformer/${m}/CMakeLists.txt)
     add_subdirectory(src/skelformer/${m})

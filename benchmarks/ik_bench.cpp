@@ -9,7 +9,7 @@
 #include "skelformer/body/default_body.h"
 #include "skelformer/fit/pose_refine.h"
 #include "skelformer/ik/skeletal_transformer.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 #include "skelformer/train/ik_benchmark.h"
 #include "skelformer/train/pose_statistics.h"
 

@@ -1,9 +1,24 @@
-# The skelformer executable: main.cpp plus one <command>.cpp per subcommand (each registers itself).
+# Two executables (docs/architecture.md, "Executables"):
+#   skelformer-libtorch  every command: main.cpp plus one <command>.cpp per subcommand (each registers itself);
+#   skelformer           the entry point users call, without LibTorch: it runs `solve` itself where the request
+#                        allows (sf_runtime) and hands everything else to skelformer-libtorch (launcher.cpp).
+# sf_cli_plain holds what both need and what must not pull LibTorch into the launcher: the solve and fit flags,
+# argument parsing and the LibTorch-free solve.
+set(SF_CLI_PLAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/fit_flags.cpp ${CMAKE_CURRENT_SOURCE_DIR}/solve_flags.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/parse_args.cpp)
+add_library(sf_cli_plain STATIC ${SF_CLI_PLAIN_SOURCES})
+target_include_directories(sf_cli_plain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(sf_cli_plain PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_compile_definitions(sf_cli_plain PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(sf_cli_plain PUBLIC sf_runtime sf_io_plain sf_core CLI11::CLI11)
+
 file(GLOB SF_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SF_CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")
-add_executable(skelformer ${SF_CLI_SOURCES})
-target_compile_options(skelformer PRIVATE -Wall -Wextra -Wno-unused-parameter)
-target_compile_definitions(skelformer PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+list(REMOVE_ITEM SF_CLI_SOURCES ${SF_CLI_PLAIN_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/launcher.cpp)
+add_executable(skelformer_libtorch ${SF_CLI_SOURCES})
+set_target_properties(skelformer_libtorch PROPERTIES OUTPUT_NAME skelformer-libtorch)
+target_compile_options(skelformer_libtorch PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_compile_definitions(skelformer_libtorch PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Every module library that exists is linked; commands include what they use.
 set(SF_CLI_LIBS)
 foreach(m ${SF_MODULES})
@@ -11,8 +26,13 @@ foreach(m ${SF_MODULES})
     list(APPEND SF_CLI_LIBS sf_${m})
   endif()
 endforeach()
-target_link_libraries(skelformer PRIVATE ${SF_CLI_LIBS} sf_core_torch CLI11::CLI11)
-sf_torch_pch(skelformer)
+target_link_libraries(skelformer_libtorch PRIVATE ${SF_CLI_LIBS} sf_cli_plain sf_core_torch CLI11::CLI11)
+sf_torch_pch(skelformer_libtorch)
+
+add_executable(skelformer launcher.cpp)
+target_compile_options(skelformer PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_link_libraries(skelformer PRIVATE sf_cli_plain)
+add_dependencies(skelformer skelformer_libtorch)  # the launcher hands most commands to it
 
 # sf_cli_test(<name> <script> TIMEOUT <s> COST <s> [ARGS ...]): a ctest that runs scripts/<script> on the skelformer
 # binary (exit 77 = skipped, e.g. without ../shared/data). COST is the test's measured run time in seconds: ctest
@@ -39,6 +59,8 @@ if(SKELFORMER_BUILD_TESTS)
   sf_cli_test(synth_cli check_synth.sh TIMEOUT 600 COST 32 ARGS ${data} ${models})
   # Byte-identical outputs for the same input and options: triangulate, solve, detect, capture.
   sf_cli_test(cli_determinism check_determinism.sh TIMEOUT 300 COST 12 ARGS ${data} ${models})
+  # solve without LibTorch: the launcher links none, and its answers equal the LibTorch path's (docs/runtime.md).
+  sf_cli_test(solve_runtime check_solve_runtime.sh TIMEOUT 300 COST 10 ARGS ${data})
   # Exit codes and messages of usage errors and bad input.
   sf_cli_test(cli_exit_codes check_cli_exit_codes.sh TIMEOUT 120 COST 6)
 endif()

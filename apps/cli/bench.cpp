@@ -17,7 +17,7 @@
 #include "skelformer/core/log.h"
 #include "skelformer/detect/wholebody_detector.h"
 #include "skelformer/fit/pose_gmm.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 #include "skelformer/ik/weights.h"
 #include "skelformer/io/body_model_io.h"
 #include "skelformer/pipeline/capture.h"

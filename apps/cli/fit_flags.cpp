@@ -15,7 +15,7 @@ void FitFlags::add_to(CLI::App* app) {
   app->add_flag("--refine-hands", refine_hands, "refine the finger joints too (noisy finger keypoints: off by default)");
 }
 
-void FitFlags::apply(SolveOptions& so) const {
+void FitFlags::apply(SolveSettings& so) const {
   so.refine_root = !no_root_fit;
   so.fit_shape = !no_shape_fit;
   so.shape_prior = shape_prior;

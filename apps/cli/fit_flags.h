@@ -4,20 +4,20 @@
 
 #include <CLI/CLI.hpp>
 
-#include "skelformer/ik/solver.h"
+#include "skelformer/runtime/solver.h"
 
 namespace skelformer::cli {
 
 struct FitFlags {
   bool no_root_fit = false, no_shape_fit = false, refine_hands = false;
-  double shape_prior = SolveOptions{}.shape_prior, pose_prior = SolveOptions{}.pose_prior;
-  int pose_iterations = SolveOptions{}.pose_iterations;
+  double shape_prior = SolveSettings{}.shape_prior, pose_prior = SolveSettings{}.pose_prior;
+  int pose_iterations = SolveSettings{}.pose_iterations;
 
   /// Adds --no-root-fit, --no-shape-fit, --shape-prior, --pose-iterations, --pose-prior, --refine-hands.
   void add_to(CLI::App* app);
   /// Writes the parsed values into `so` (refine_root, fit_shape, shape_prior, pose_iterations, pose_prior,
   /// refine_hands).
-  void apply(SolveOptions& so) const;
+  void apply(SolveSettings& so) const;
 };
 
 }  // namespace skelformer::cli

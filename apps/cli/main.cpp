@@ -19,19 +19,6 @@ std::vector<Command>& command_table() {
   return table;
 }
 
-int parse_args(CLI::App& app, const std::vector<std::string>& args) {
-  std::vector<std::string> rev(args.rbegin(), args.rend());  // CLI11 takes reversed vectors
-  try {
-    app.parse(rev);
-  } catch (const CLI::ParseError& e) {
-    // --help / --version print and succeed; every other parse error (unknown flag, missing or bad value) prints
-    // CLI11's message and exits with 2, the usual code for a usage error (CLI11's own codes reach 100+).
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
-  }
-  return -1;
-}
-
 }  // namespace skelformer::cli
 
 namespace {

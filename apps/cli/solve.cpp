@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "command.h"
-#include "fit_flags.h"
+#include "solve_flags.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/file_io.h"
 #include "skelformer/core/log.h"
@@ -54,51 +54,23 @@ std::string results_json(const SolveResult& r, double fps, bool with_vertices) {
 }
 
 int run_solve(const std::vector<std::string>& args) {
-  CLI::App app{"Solve SMPL+H pose and shape from 3D keypoints with the skeletal transformer"};
-  std::string in, out, weights, body_name = "default", format = "auto", device = "cpu";
-  std::string solver_name = "transformer", prior_path;
-  SolveOptions defaults;
-  int optim_iterations = defaults.optim.iterations;
-  int64_t optim_batch = defaults.optim.batch;
-  double optim_sigma = defaults.optim.sigma_m;
-  bool no_mirror = false, vertices = false;
-  FitFlags fit;
-  int64_t batch = 1024;
-  double min_conf = 0.0;
-  app.add_option("--keypoints", in, "3D keypoints npz (keypoints [F,K,3], confidence [F,K], layout, fps)")->required();
-  app.add_option("--out", out, "output: IK results npz (AMASS-compatible), or .json")->required();
-  app.add_option("--weights", weights, "weights file (default: $SKELFORMER_WEIGHTS, else the shipped weights)");
-  app.add_option("--body", body_name, "body model: 'default' or an SMPL+H-layout npz")->capture_default_str();
-  app.add_flag("--no-mirror", no_mirror, "turn the mirror test off (about twice as fast, less accurate)");
-  fit.add_to(&app);
-  app.add_option("--solver", solver_name, "transformer | optim (SMPLify-style fit from the mean pose) | optim-temporal "
-                 "(with a smoothness term) | transformer+refine (the transformer, then the temporal fit from its answer)")
-      ->capture_default_str();
-  app.add_option("--prior", prior_path, "the optimisation solvers' pose prior (default: $SKELFORMER_POSE_PRIOR, else "
-                 "the shipped weights/pose_prior_gmm.npz)");
-  app.add_option("--optim-iterations", optim_iterations, "L-BFGS iterations per stage and batch of the optimisation solvers")
-      ->capture_default_str();
-  app.add_option("--optim-batch", optim_batch, "frames per L-BFGS problem (optim-temporal: per chunk)")
-      ->capture_default_str();
-  app.add_option("--optim-sigma", optim_sigma, "keypoint noise (m per axis) assumed by optim / optim-temporal")
-      ->capture_default_str();
-  app.add_flag("--vertices", vertices, "also write the posed vertices [F,V,3]");
-  app.add_option("--batch", batch, "frames per network call")->capture_default_str();
-  app.add_option("--min-confidence", min_conf, "keypoints with confidence <= this are missing")->capture_default_str();
-  app.add_option("--format", format, "npz | json | auto (from the --out extension)")->capture_default_str();
-  app.add_option("--device", device, "cpu | cuda")->capture_default_str();
+  CLI::App app{SolveFlags::description()};
+  SolveFlags flags;
+  const OptimFitOptions defaults;
+  SF_CHECK(flags.optim_iterations == defaults.iterations && flags.optim_batch == defaults.batch &&
+           flags.optim_sigma == defaults.sigma_m);  // solve_flags.h repeats these defaults
+  flags.add_to(&app);
   if (int rc = parse_args(app, args); rc >= 0) return rc;
-  SF_THROW_IF(format != "auto" && format != "npz" && format != "json", "--format must be npz, json or auto");
-  if (format == "auto") format = out.size() > 5 && out.substr(out.size() - 5) == ".json" ? "json" : "npz";
-  SF_THROW_IF(device != "cpu" && device != "cuda", "--device must be cpu or cuda");
-  SF_THROW_IF(device == "cuda" && !torch::cuda::is_available(), "--device cuda: this LibTorch has no CUDA device");
-
-  const auto& names = SolveOptions::solvers();  // the solver and its prior are checked before any reading
-  SF_THROW_IF(std::find(names.begin(), names.end(), solver_name) == names.end(),
-              "--solver: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)",
-              solver_name);
+  flags.check();
+  std::string why;
+  if (flags.runtime_can_solve(&why)) return run_solve_without_libtorch(flags);
+  SF_THROW_IF(flags.backend == "eigen", "--backend eigen: this request needs LibTorch ({})", why);
+  const std::string format = flags.output_format(), &in = flags.in, &out = flags.out, &solver_name = flags.solver;
+  const bool vertices = flags.vertices;
+  const double min_conf = flags.min_confidence;
+  SF_THROW_IF(flags.device == "cuda" && !torch::cuda::is_available(), "--device cuda: this LibTorch has no CUDA device");
   PoseGmm prior;
-  if (solver_name != "transformer") prior = read_pose_gmm(resolve_pose_prior_path(prior_path, SKELFORMER_SOURCE_DIR));
+  if (solver_name != "transformer") prior = read_pose_gmm(resolve_pose_prior_path(flags.prior, SKELFORMER_SOURCE_DIR));
 
   const auto t_start = std::chrono::steady_clock::now();
   auto k = read_keypoints3d_npz(in);
@@ -107,26 +79,22 @@ int run_solve(const std::vector<std::string>& args) {
   SF_THROW_IF(std::none_of(k.confidence.begin(), k.confidence.end(), [&](float c) { return c > min_conf; }),
               "{}: 'confidence': no visible keypoint in any frame (every confidence is <= --min-confidence {})", in,
               min_conf);
-  const std::string wpath = resolve_weights_path(weights, SKELFORMER_SOURCE_DIR);
-  auto body = load_body_model(body_name);
-  IkSolver solver(load_skelformer_weights(wpath), body, wpath, device == "cuda" ? at::kCUDA : at::kCPU);
+  const std::string wpath = resolve_weights_path(flags.weights, SKELFORMER_SOURCE_DIR);
+  auto body = load_body_model(flags.body);
+  IkSolver solver(load_skelformer_weights(wpath), body, wpath, flags.device == "cuda" ? at::kCUDA : at::kCPU);
   auto kp = torch::from_blob(k.keypoints.data(), {k.frames, k.num_keypoints, 3}, torch::kFloat).clone();  // [F, K, 3]
   auto conf = torch::from_blob(k.confidence.data(), {k.frames, k.num_keypoints}, torch::kFloat).clone();   // [F, K]
   // The file's arrays are no longer needed once they are tensors: a long capture would otherwise hold them twice
   // for the whole solve (docs/memory.md).
   release_arrays(k);
   SolveOptions so;
+  static_cast<SolveSettings&>(so) = flags.settings();
   so.solver = solver_name;
-  so.optim.iterations = optim_iterations;
-  so.optim.batch = optim_batch;
-  so.optim.sigma_m = optim_sigma;
+  so.optim.iterations = flags.optim_iterations;
+  so.optim.batch = flags.optim_batch;
+  so.optim.sigma_m = flags.optim_sigma;
   so.fps = k.fps > 0 ? k.fps : 30.0;
   if (solver_name != "transformer") so.pose_prior_gmm = &prior;
-  so.mirror_test = !no_mirror;
-  so.vertices = vertices;
-  so.batch = batch;
-  so.min_confidence = min_conf;
-  fit.apply(so);
   log_info(fmt::format("solve: {} frames of '{}' with {}, solver {} (mirror test {})", k.frames, k.layout, wpath,
                        so.solver, so.mirror_test ? "on" : "off"));
   const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();

@@ -5,7 +5,7 @@
 #include "command.h"
 #include "skelformer/core/check.h"
 #include "skelformer/core/log.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 #include "skelformer/ik/weights.h"
 #include "skelformer/io/body_model_io.h"
 #include "skelformer/train/evaluation.h"

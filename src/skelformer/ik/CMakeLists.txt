@@ -3,13 +3,10 @@
 # Training, pose data and evaluation are in sf_train.
 sf_module_sources(SF_IK_SOURCES)
 sf_add_library(NAME ik SOURCES ${SF_IK_SOURCES}
-  DEPS sf_fit sf_core_torch sf_geometry sf_keypoints sf_body
+  DEPS sf_runtime sf_fit sf_core_torch sf_geometry sf_keypoints sf_body
   PRIVATE_DEPS nlohmann_json::nlohmann_json Eigen3::Eigen TORCH)
 sf_add_module_tests(MODULE ik TIMEOUT 300 DEPS sf_ik)
-# The fused attention kernel (Eigen, header-only) is compiled for the build machine's CPU: with AVX2/FMA it runs
-# twice as fast as with the x86-64 baseline. The project is built where it runs (README), so this is safe;
-# turn it off for a portable binary.
-option(SKELFORMER_NATIVE_KERNELS "compile the fused attention kernel with -march=native" ON)
+# The fused attention kernel (Eigen) is compiled for the build machine's CPU (SKELFORMER_NATIVE_KERNELS).
 if(SKELFORMER_NATIVE_KERNELS)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native SKELFORMER_HAS_MARCH_NATIVE)

@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "skelformer/ik/attention.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 
 namespace skelformer {
 

@@ -38,13 +38,7 @@ RootFitOptions root_fit_options(const SolveOptions& opt) {
 }  // namespace
 
 void SolveOptions::validate() const {
-  SF_THROW_IF(batch < 1, "solve: batch must be >= 1, got {}", batch);
-  SF_THROW_IF(!(min_confidence >= 0 && min_confidence < 1), "solve: min_confidence must be in [0, 1), got {}",
-              min_confidence);
-  SF_THROW_IF(trans_iterations < 0, "solve: trans_iterations must be >= 0");
-  SF_THROW_IF(fit_shape && !(shape_prior > 0), "solve: shape_prior must be > 0, got {}", shape_prior);
-  SF_THROW_IF(pose_iterations < 0, "solve: pose_iterations must be >= 0, got {}", pose_iterations);
-  SF_THROW_IF(!(pose_prior >= 0), "solve: pose_prior must be >= 0 (0 = adaptive), got {}", pose_prior);
+  SolveSettings::validate();
   const auto& names = solvers();
   SF_THROW_IF(std::find(names.begin(), names.end(), solver) == names.end(),
               "solve: unknown solver '{}' (expected transformer, optim, optim-temporal or transformer+refine)", solver);

@@ -33,22 +33,13 @@
 #include "skelformer/fit/optim_fit.h"
 #include "skelformer/fit/pose_gmm.h"
 #include "skelformer/ik/weights.h"
+#include "skelformer/runtime/solver.h"  // SolveSettings
 
 namespace skelformer {
 
-struct SolveOptions {
-  bool mirror_test = true;      // average with the mirrored input's answer
-  int64_t batch = 1024;         // frames per network call
-  bool vertices = false;        // also return posed vertices
-  double min_confidence = 0.0;  // visible when confidence > this
-  int trans_iterations = 2;     // robust reweighting passes of the shape and root fits
-  bool refine_root = true;      // fit the root rotation to the keypoints (else translation only)
-  bool fit_shape = true;        // least-squares sequence shape (else the network's mean betas)
-  double shape_prior = 3e-3;    // weight of |b - b_network|^2 in the shape fit (m^2 per unit confidence)
-  int pose_iterations = 2;      // Levenberg-Marquardt steps of the pose refinement (pose_refine.h); 0 = the network's pose
-  double pose_prior = 0;        // weight of the squared rotation change there (m^2 per rad^2 per unit confidence);
-                                // 0 = from the keypoints' noise, estimated per sequence (adaptive_prior)
-  bool refine_hands = false;    // refine the finger joints too (else the body's 22 joints)
+/// The settings of every solver: the network-and-fits ones (runtime/solver.h's SolveSettings, which the
+/// LibTorch-free path takes too) and what only this path has.
+struct SolveOptions : SolveSettings {
   at::Tensor finger_rotations;  // optional [F, J - 22, 3, 3] local: known finger rotations (joints 22..), used
                                 // instead of the network's before the fits (e.g. a clip's own fingers)
   std::string solver = "transformer";  // transformer | optim | optim-temporal | transformer+refine (solvers())

@@ -32,13 +32,6 @@ std::vector<std::pair<std::string, at::Tensor>> named_tensors(SkelFormer& model)
   return out;
 }
 
-std::string npz_string(const Npz& npz, const std::string& key, const std::string& path) {
-  const NpyArray& a = npz_get(npz, key, path, "a 0-d string");
-  SF_THROW_IF(!a.is_string() || a.numel() != 1, "{}: '{}' is {} {}, expected a 0-d string", path, key,
-              dtype_name(a.dtype, a.itemsize), a.shape_str());
-  return a.to_strings()[0];
-}
-
 std::string read_string(torch::serialize::InputArchive& a, const std::string& key, const std::string& path) {
   c10::IValue v;
   SF_THROW_IF(!a.try_read(key, v) || !v.isString(), "{}: not a SkelFormer weights file (no '{}' entry)", path, key);
@@ -48,22 +41,10 @@ std::string read_string(torch::serialize::InputArchive& a, const std::string& ke
 }  // namespace
 
 std::string body_fingerprint(const BodyModel& body) {
-  uint64_t h = 1469598103934665603ull;
-  auto mix = [&](int64_t v) {
-    for (int i = 0; i < 8; ++i) {
-      h ^= static_cast<uint64_t>(v >> (8 * i)) & 0xffu;
-      h *= 1099511628211ull;
-    }
-  };
-  mix(body.num_joints()), mix(body.num_vertices()), mix(body.num_betas());
-  for (auto p : body.parents) mix(p);
   auto rest = rest_joints(body, torch::zeros({1, body.num_betas()}, body.v_template.options()))
                   .to(torch::kCPU, torch::kDouble).contiguous();
-  auto acc = rest.data_ptr<double>();
-  for (int64_t i = 0; i < rest.numel(); ++i) mix(static_cast<int64_t>(std::llround(acc[i] * 1e4)));
-  std::ostringstream s;
-  s << std::hex << h;
-  return s.str();
+  return body_fingerprint(body.num_joints(), body.num_vertices(), body.num_betas(), body.parents,
+                          std::vector<double>(rest.data_ptr<double>(), rest.data_ptr<double>() + rest.numel()));
 }
 
 void save_skelformer_weights(const std::string& path, SkelFormer& model, const WeightsMeta& meta) {
@@ -81,17 +62,6 @@ void save_skelformer_weights(const std::string& path, SkelFormer& model, const W
   }
   // Uncompressed: float weights deflate by a few per cent, and a stored member loads without inflating.
   write_npz(path, npz, /*compress=*/false);
-}
-
-bool is_libtorch_archive(const std::string& path) {
-  // The first local header: signature, ..., name length at 26, the name at 30. An npz's members are "<key>.npy".
-  std::ifstream f(path, std::ios::binary);
-  char h[30];
-  if (!f.read(h, 30) || std::memcmp(h, "PK\x03\x04", 4) != 0) return false;
-  const size_t n = static_cast<uint8_t>(h[26]) | (static_cast<uint8_t>(h[27]) << 8);
-  std::string name(n, '\0');
-  if (!f.read(name.data(), static_cast<std::streamsize>(n))) return false;
-  return !(n > 4 && name.compare(n - 4, 4, ".npy") == 0);
 }
 
 namespace {
@@ -147,56 +117,36 @@ LoadedWeights load_weights_archive(const std::string& path) {
 }
 
 LoadedWeights load_weights_npz(const std::string& path) {
-  const Npz npz = read_npz(path);
+  WeightsFile file = read_weights_file(path);  // metadata, tree, float32 and finite arrays (runtime/weights_file.h)
   LoadedWeights w;
-  SF_THROW_IF(!npz.count("format"), "{}: not a SkelFormer weights file (no 'format' array; expected '{}')", path,
-              kFormat);
-  const std::string format = npz_string(npz, "format", path);
-  SF_THROW_IF(format != kFormat, "{}: not a SkelFormer weights file (format '{}', expected '{}')", path, format,
-              kFormat);
-  read_meta_strings(w.meta, path, [&](const char* key) { return npz_string(npz, key, path); });
-  const int64_t J = w.meta.options.num_joints;
-  const NpyArray& parents = npz_get(npz, "parents", path, fmt::format("[num_joints={}] int64", J));
-  SF_THROW_IF(parents.dtype != DType::kInt64 || parents.shape != std::vector<int64_t>{J},
-              "{}: 'parents' is {} {}, expected [num_joints={}] int64", path, dtype_name(parents.dtype, parents.itemsize),
-              parents.shape_str(), J);
-  w.meta.parents = parents.to_ints();
-  check_parents(w.meta.parents, path);
+  w.meta = std::move(file.meta);
   w.model = SkelFormer(w.meta.options, w.meta.parents);
   torch::NoGradGuard no_grad;
   size_t stored = 0;
   for (const auto& [name, t] : named_tensors(w.model)) {
     const std::string key = kModelPrefix + name, what = path + ":" + key;
-    const NpyArray& a = npz_get(npz, key, path, fmt::format("float32 {} for these options", shape_string(t.sizes())));
-    SF_THROW_IF(a.dtype != DType::kFloat32 || a.shape != t.sizes().vec(),
-                "{}: {} {}, expected float32 {} (the network its options describe)", what,
+    auto it = file.arrays.find(name);
+    SF_THROW_IF(it == file.arrays.end(), "{}: missing array '{}' (float32 {} for these options)", path, key,
+                shape_string(t.sizes()));
+    const NpyArray& a = it->second;
+    SF_THROW_IF(a.shape != t.sizes().vec(), "{}: {} {}, expected float32 {} (the network its options describe)", what,
                 dtype_name(a.dtype, a.itemsize), a.shape_str(), shape_string(t.sizes()));
-    at::Tensor v = npy_to_tensor(a, what);
-    SF_THROW_IF(!torch::isfinite(v).all().item<bool>(), "{}: holds NaN or Inf", what);
-    t.copy_(v);
+    t.copy_(npy_to_tensor(a, what));
     ++stored;
   }
-  const auto is_model_key = [](const auto& kv) { return kv.first.rfind(kModelPrefix, 0) == 0; };
-  if (static_cast<size_t>(std::count_if(npz.begin(), npz.end(), is_model_key)) != stored) {
+  if (file.arrays.size() != stored) {
     std::set<std::string> mine;  // every expected array is there, so some array is not the network's
-    for (const auto& [name, t] : named_tensors(w.model)) mine.insert(kModelPrefix + name);
-    for (const auto& kv : npz)
-      SF_THROW_IF(is_model_key(kv) && !mine.count(kv.first),
-                  "{}: '{}' is not a tensor of the network its options describe", path, kv.first);
+    for (const auto& [name, t] : named_tensors(w.model)) mine.insert(name);
+    for (const auto& kv : file.arrays)
+      SF_THROW_IF(!mine.count(kv.first), "{}: '{}{}' is not a tensor of the network its options describe", path,
+                  kModelPrefix, kv.first);
   }
   w.model->eval();
   return w;
 }
 }  // namespace
 
-LoadedWeights load_skelformer_weights(const std::string& path) {
-  SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
-  SF_THROW_IF(is_libtorch_archive(path),
-              "{}: a LibTorch archive, not an npz (weights format 1 of SkelFormer-C++ before 2026-12-18 was one); "
-              "convert a file you made once with `skelformer data upgrade-weights {} --out NEW.npz`",
-              path, path);
-  return load_weights_npz(path);
-}
+LoadedWeights load_skelformer_weights(const std::string& path) { return load_weights_npz(path); }
 
 LoadedWeights load_legacy_skelformer_weights(const std::string& path) {
   SF_THROW_IF(!path_exists(path), "weights file '{}' does not exist", path);
@@ -233,23 +183,6 @@ void check_weights_compatible(const WeightsMeta& meta, const BodyModel& body, co
     log_warn(fmt::format("weights '{}' were trained on body '{}' ({}); body '{}' has the same skeleton but a "
                          "different rest shape: results will be less accurate",
                          wpath, meta.body_name, meta.body_fingerprint, body.name));
-}
-
-std::string resolve_weights_path(const std::string& explicit_path, const std::string& source_dir) {
-  if (!explicit_path.empty()) {
-    SF_THROW_IF(!path_exists(explicit_path), "weights file '{}' (--weights) does not exist", explicit_path);
-    return explicit_path;
-  }
-  if (const char* env = std::getenv("SKELFORMER_WEIGHTS"); env && *env) {
-    SF_THROW_IF(!path_exists(env), "weights file '{}' ($SKELFORMER_WEIGHTS) does not exist", env);
-    return env;
-  }
-  std::string p = source_dir + "/weights/" + kDefaultWeightsFile;
-  SF_THROW_IF(!path_exists(p),
-              "no SkelFormer weights: give --weights FILE or set $SKELFORMER_WEIGHTS (the shipped file {} is "
-              "missing)",
-              p);
-  return p;
 }
 
 }  // namespace skelformer

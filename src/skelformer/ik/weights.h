@@ -20,17 +20,9 @@
 
 #include "skelformer/body/body_model.h"
 #include "skelformer/ik/skeletal_transformer.h"
+#include "skelformer/runtime/weights_file.h"  // WeightsMeta, the file's reader, the default weights' lookup
 
 namespace skelformer {
-
-struct WeightsMeta {
-  SkelFormerOptions options;
-  std::string layout = "wholebody65";
-  std::string body_name;
-  std::string body_fingerprint;
-  std::vector<int64_t> parents;
-  std::string info;
-};
 
 struct LoadedWeights {
   SkelFormer model{nullptr};
@@ -50,19 +42,10 @@ LoadedWeights load_skelformer_weights(const std::string& path);
 /// member's CRC is checked first, but a file crafted to pass them can still crash LibTorch's TorchScript
 /// parser: use this on files you made, not on files from elsewhere.
 LoadedWeights load_legacy_skelformer_weights(const std::string& path);
-/// True when `path` is a zip whose first member is not an .npy array (a LibTorch archive, e.g. format 1).
-bool is_libtorch_archive(const std::string& path);
 
 /// Checks that weights fit a body and an input layout; throws Error with the mismatch (joints, kinematic tree,
 /// shape components, missing keypoint regressor for the layout). A different rest shape (fingerprint) with the
 /// same structure only logs a warning: the model still works, with the accuracy of a body it was not trained on.
 void check_weights_compatible(const WeightsMeta& meta, const BodyModel& body, const std::string& weights_path);
-
-/// Default weights lookup: `explicit_path` if given, else $SKELFORMER_WEIGHTS, else
-/// <source_dir>/weights/<kDefaultWeightsFile>. Throws Error naming the places searched when none exists.
-std::string resolve_weights_path(const std::string& explicit_path, const std::string& source_dir);
-
-/// The shipped weights' file name (cpu preset, default body, wholebody65).
-constexpr const char* kDefaultWeightsFile = "skelformer_cpu_default_wholebody65.npz";
 
 }  // namespace skelformer

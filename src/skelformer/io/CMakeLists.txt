@@ -1,7 +1,12 @@
 # sf_io: every file format (calibration, 2D/3D keypoints, body-model npz, AMASS npz, BVH, TRC, video ...).
 # Several people add readers here: each format is its own <format>_io.{h,cpp} with <format>_io_test.cpp.
 sf_module_sources(SF_IO_SOURCES)
-set(SF_IO_DEPS sf_core_torch sf_geometry sf_keypoints sf_camera sf_triangulation sf_body)
+# sf_io_plain: the readers that need no LibTorch (3D keypoints, the default body's cache file as plain arrays), for
+# the LibTorch-free `solve` (sf_runtime); sf_io builds on them.
+set(SF_IO_PLAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/keypoints3d_io.cpp ${CMAKE_CURRENT_SOURCE_DIR}/body_arrays.cpp)
+list(REMOVE_ITEM SF_IO_SOURCES ${SF_IO_PLAIN_SOURCES})
+sf_add_library(NAME io_plain SOURCES ${SF_IO_PLAIN_SOURCES} DEPS sf_core sf_keypoints)
+set(SF_IO_DEPS sf_io_plain sf_core_torch sf_geometry sf_keypoints sf_camera sf_triangulation sf_body)
 if(OpenCV_FOUND)
   list(APPEND SF_IO_DEPS ${OpenCV_LIBS})
 endif()
@@ -23,7 +28,8 @@ sf_add_library(NAME io SOURCES ${SF_IO_SOURCES} DEPS ${SF_IO_DEPS} nlohmann_json
 # the cache reader; CMake reconfigures when one of them changes, so the key follows every edit.
 file(GLOB SF_BODY_GENERATOR_SOURCES ${PROJECT_SOURCE_DIR}/src/skelformer/body/*.cpp ${PROJECT_SOURCE_DIR}/src/skelformer/body/*.h)
 list(FILTER SF_BODY_GENERATOR_SOURCES EXCLUDE REGEX "_test\\.cpp$|test_bodies\\.h$")
-list(APPEND SF_BODY_GENERATOR_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/default_body_cache.cpp)
+list(APPEND SF_BODY_GENERATOR_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/default_body_cache.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/body_arrays.cpp)
 list(SORT SF_BODY_GENERATOR_SOURCES)
 set(SF_BODY_GENERATOR_HASHES "")
 foreach(f ${SF_BODY_GENERATOR_SOURCES})
@@ -33,7 +39,7 @@ endforeach()
 string(SHA256 SF_DEFAULT_BODY_KEY "${SF_BODY_GENERATOR_HASHES}")
 string(SUBSTRING ${SF_DEFAULT_BODY_KEY} 0 16 SF_DEFAULT_BODY_KEY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SF_BODY_GENERATOR_SOURCES})
-set_source_files_properties(default_body_cache.cpp PROPERTIES COMPILE_DEFINITIONS SF_DEFAULT_BODY_KEY="${SF_DEFAULT_BODY_KEY}")
+set_source_files_properties(body_arrays.cpp PROPERTIES COMPILE_DEFINITIONS SF_DEFAULT_BODY_KEY="${SF_DEFAULT_BODY_KEY}")
 target_compile_definitions(sf_io PUBLIC SKELFORMER_HAVE_YAML_CPP=${SF_IO_YAML_CPP})
 # One test executable per format keeps one reader's broken test from blocking the others.
 file(GLOB SF_IO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)

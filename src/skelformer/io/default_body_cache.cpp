@@ -14,20 +14,18 @@
 #include "skelformer/core/npy.h"
 #include "skelformer/core/tensor_npy.h"
 
-#ifndef SF_DEFAULT_BODY_KEY
-#error "SF_DEFAULT_BODY_KEY (the hash of the default body generator's sources) is set by src/skelformer/io/CMakeLists.txt"
-#endif
-
 namespace skelformer {
 namespace {
 namespace fs = std::filesystem;
 
-constexpr int kFormat = 1;  // bump when the layout below changes
 const char* kReg = "kpreg_";
 const char* kNames = "kpnames_";
 
-at::Tensor array(const Npz& z, const std::string& key, const std::string& path, at::ScalarType type) {
-  return npy_to_tensor(npz_get(z, key, path, "(a default body cache member)"), path + ":" + key, type);
+// A float32 / int64 tensor that takes over the vector's memory (no copy).
+template <class T>
+at::Tensor take(std::vector<T>&& v, std::vector<int64_t> sizes, at::ScalarType type) {
+  auto* owner = new std::vector<T>(std::move(v));
+  return torch::from_blob(owner->data(), sizes, [owner](void*) { delete owner; }, torch::TensorOptions().dtype(type));
 }
 
 // A float32 tensor of zeros whose memory comes from calloc: for a block this large glibc maps fresh pages and
@@ -43,21 +41,6 @@ at::Tensor lazily_zeroed(at::IntArrayRef sizes) {
 }
 
 }  // namespace
-
-std::string default_body_cache_path() {
-  std::string dir;
-  if (const char* c = std::getenv("SKELFORMER_CACHE"); c && *c) {
-    if (std::strcmp(c, "off") == 0) return "";
-    dir = c;
-  } else if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) {
-    dir = std::string(x) + "/skelformer";
-  } else if (const char* h = std::getenv("HOME"); h && *h) {
-    dir = std::string(h) + "/.cache/skelformer";
-  } else {
-    return "";
-  }
-  return fmt::format("{}/default_body-{}-v{}.npz", dir, SF_DEFAULT_BODY_KEY, kFormat);
-}
 
 void write_default_body_cache(const BodyModel& m, const std::string& path) {
   m.validate("default body cache " + path);
@@ -84,36 +67,25 @@ void write_default_body_cache(const BodyModel& m, const std::string& path) {
 }
 
 BodyModel read_default_body_cache(const std::string& path) {
-  const Npz z = read_npz(path);
+  BodyArrays b = read_default_body_cache_arrays(path);  // the one reader of the format (body_arrays.h)
   BodyModel m;
-  auto str = [&](const std::string& key) {
-    const auto& a = npz_get(z, key, path, "a string");
-    SF_THROW_IF(!a.is_string() || a.numel() != 1, "{}: '{}' must be one string", path, key);
-    return a.to_strings()[0];
-  };
-  m.name = str("name");
-  m.gender = str("gender");
-  const std::string family = str("family");
-  SF_THROW_IF(family != family_name(BodyFamily::kSMPLH), "{}: family '{}', expected smplh", path, family);
+  m.name = b.name;
+  m.gender = b.gender;
   m.family = BodyFamily::kSMPLH;
-  m.v_template = array(z, "v_template", path, at::kFloat);
-  m.shapedirs = array(z, "shapedirs", path, at::kFloat);
-  m.J_regressor = array(z, "J_regressor", path, at::kFloat);
-  m.weights = array(z, "weights", path, at::kFloat);
-  m.faces = array(z, "faces", path, at::kLong);
-  m.parents = npz_get(z, "parents", path, "[J] integers").to_ints();
-  const auto cols = npz_get(z, "posedirs_columns", path, "[1] integer").to_ints();
-  SF_THROW_IF(cols.size() != 1 || cols[0] < 0, "{}: posedirs_columns must be one count >= 0", path);
-  m.posedirs = lazily_zeroed({m.v_template.size(0), 3, cols[0]});
-  for (const auto& [key, a] : z) {
-    if (key.rfind(kReg, 0) != 0) continue;
-    const std::string layout = key.substr(std::strlen(kReg));
-    KeypointRegressor r;
-    r.matrix = array(z, key, path, at::kFloat);
-    const auto& names = npz_get(z, kNames + layout, path, "strings");
-    SF_THROW_IF(!names.is_string(), "{}: '{}{}' must hold strings", path, kNames, layout);
-    r.names = names.to_strings();
-    m.keypoint_regressors[layout] = std::move(r);
+  m.v_template = take(std::move(b.v_template), {b.V, 3}, torch::kFloat);
+  m.shapedirs = take(std::move(b.shapedirs), {b.V, 3, b.S}, torch::kFloat);
+  m.J_regressor = take(std::move(b.J_regressor), {b.J, b.V}, torch::kFloat);
+  m.weights = take(std::move(b.weights), {b.V, b.J}, torch::kFloat);
+  const int64_t F = static_cast<int64_t>(b.faces.size()) / 3;
+  m.faces = take(std::move(b.faces), {F, 3}, torch::kLong);
+  m.parents = b.parents;
+  m.posedirs = lazily_zeroed({b.V, 3, b.P});
+  for (auto& [layout, r] : b.keypoint_regressors) {
+    KeypointRegressor k;
+    const int64_t K = static_cast<int64_t>(r.names.size());
+    k.matrix = take(std::move(r.matrix), {K, b.V}, torch::kFloat);
+    k.names = std::move(r.names);
+    m.keypoint_regressors[layout] = std::move(k);
   }
   m.validate(path);
   return m;

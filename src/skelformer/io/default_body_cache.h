@@ -13,11 +13,9 @@
 #include <string>
 
 #include "skelformer/body/body_model.h"
+#include "skelformer/io/body_arrays.h"  // default_body_cache_path(), and the file's reader
 
 namespace skelformer {
-
-/// The cache file's path, or "" when caching is off or no directory is known.
-std::string default_body_cache_path();
 
 /// The default body from the cache file, generating it (and writing the file) when needed.
 BodyModel load_default_body_cached();

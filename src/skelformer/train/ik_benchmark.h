@@ -5,7 +5,7 @@
 #include <string>
 
 #include "skelformer/body/body_model.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 #include "skelformer/ik/solver.h"
 
 namespace skelformer {

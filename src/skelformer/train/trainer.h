@@ -19,7 +19,7 @@
 #include <string>
 
 #include "skelformer/body/body_model.h"
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 #include "skelformer/train/pose_data.h"
 #include "skelformer/train/training_batch.h"
 

@@ -1,4 +1,4 @@
-#include "skelformer/ik/skelformer_options.h"
+#include "skelformer/runtime/skelformer_options.h"
 
 #include <nlohmann/json.hpp>
 
