@@ -9,7 +9,10 @@ set(SF_CLI_PLAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/fit_flags.cpp ${CMAKE_CURRE
 add_library(sf_cli_plain STATIC ${SF_CLI_PLAIN_SOURCES})
 target_include_directories(sf_cli_plain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(sf_cli_plain PRIVATE -Wall -Wextra -Wno-unused-parameter)
-target_compile_definitions(sf_cli_plain PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The build's copy of the default body (written below), for a LibTorch-free solve before any command has cached it.
+set(SF_BUILT_BODY_DIR ${PROJECT_BINARY_DIR}/default_body)
+target_compile_definitions(sf_cli_plain PRIVATE SKELFORMER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           SKELFORMER_BUILT_BODY_DIR="${SF_BUILT_BODY_DIR}")
 target_link_libraries(sf_cli_plain PUBLIC sf_runtime sf_io_plain sf_core CLI11::CLI11)
 
 file(GLOB SF_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
@@ -33,6 +36,17 @@ add_executable(skelformer launcher.cpp)
 target_compile_options(skelformer PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_link_libraries(skelformer PRIVATE sf_cli_plain)
 add_dependencies(skelformer skelformer_libtorch)  # the launcher hands most commands to it
+
+# The default body generated once per build (the generator needs LibTorch; ~3.5 s) into the build tree, named by
+# its key (io/body_arrays.h), so it is made again only when the generator's sources change. The launcher's solve
+# reads it when the user's cache has no copy yet (solve_flags.cpp).
+set(SF_BUILT_BODY ${SF_BUILT_BODY_DIR}/default_body-${SF_DEFAULT_BODY_KEY}-v1.npz)
+add_custom_command(OUTPUT ${SF_BUILT_BODY}
+  COMMAND ${CMAKE_COMMAND} -E env SKELFORMER_CACHE=${SF_BUILT_BODY_DIR} $<TARGET_FILE:skelformer_libtorch> body info
+          > /dev/null
+  COMMENT "Generating the default body into ${SF_BUILT_BODY_DIR}")
+add_custom_target(default_body_file ALL DEPENDS ${SF_BUILT_BODY})
+add_dependencies(default_body_file skelformer_libtorch)
 
 # sf_cli_test(<name> <script> TIMEOUT <s> COST <s> [ARGS ...]): a ctest that runs scripts/<script> on the skelformer
 # binary (exit 77 = skipped, e.g. without ../shared/data). COST is the test's measured run time in seconds: ctest

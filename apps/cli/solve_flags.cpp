@@ -82,10 +82,19 @@ bool SolveFlags::runtime_can_solve(std::string* why) const {
   if (device != "cpu") return no("--device " + device);
   if (vertices) return no("--vertices");
   if (body != "default") return no("--body " + body);
-  const std::string cache = default_body_cache_path();
-  if (cache.empty()) return no("the default body cache is off (SKELFORMER_CACHE=off or no home directory)");
-  if (!path_exists(cache)) return no("the default body is not cached yet (" + cache + ")");
+  if (default_body_file().empty())
+    return no("the default body is not cached yet (" + default_body_cache_path() + ") and the build has no copy");
   return true;
+}
+
+std::string default_body_file() {
+  const std::string cache = default_body_cache_path();
+  if (!cache.empty() && path_exists(cache)) return cache;
+#ifdef SKELFORMER_BUILT_BODY_DIR
+  const std::string built = std::string(SKELFORMER_BUILT_BODY_DIR) + "/" + default_body_cache_file_name();
+  if (path_exists(built)) return built;
+#endif
+  return "";
 }
 
 int run_solve_without_libtorch(const SolveFlags& flags) {
@@ -100,8 +109,7 @@ int run_solve_without_libtorch(const SolveFlags& flags) {
               flags.in, flags.min_confidence);
   const std::string wpath = resolve_weights_path(flags.weights, SKELFORMER_SOURCE_DIR);
   const WeightsFile weights = read_weights_file(wpath);
-  const std::string cache = default_body_cache_path();
-  const BodyArrays body = read_default_body_cache_arrays(cache);
+  const BodyArrays body = read_default_body_cache_arrays(default_body_file());
   const runtime::Solver solver(weights, body, wpath);
   log_info(fmt::format("solve: {} frames of '{}' with {}, solver transformer (mirror test {}; without LibTorch)",
                        k.frames, k.layout, wpath, settings.mirror_test ? "on" : "off"));

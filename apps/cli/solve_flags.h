@@ -37,9 +37,13 @@ struct SolveFlags {
   /// The settings of the network-and-fits path from the flags.
   SolveSettings settings() const;
   /// Whether the LibTorch-free path can run this request; when not, `why` says what needs LibTorch (another
-  /// solver, CUDA, --vertices, a body file, no cached default body yet, --backend libtorch).
+  /// solver, CUDA, --vertices, a body file, no default body file yet, --backend libtorch).
   bool runtime_can_solve(std::string* why) const;
 };
+
+/// The default body's file for the LibTorch-free path: the user's cache (default_body_cache_path()), else the
+/// copy the build wrote (build/default_body/), else "".
+std::string default_body_file();
 
 /// `solve` on the LibTorch-free path (sf_runtime): reads the keypoints, the weights and the cached default body,
 /// solves, logs the stages and the keypoint error as the LibTorch path does, writes --out. Returns the exit code;

@@ -40,6 +40,7 @@ string(SHA256 SF_DEFAULT_BODY_KEY "${SF_BODY_GENERATOR_HASHES}")
 string(SUBSTRING ${SF_DEFAULT_BODY_KEY} 0 16 SF_DEFAULT_BODY_KEY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SF_BODY_GENERATOR_SOURCES})
 set_source_files_properties(body_arrays.cpp PROPERTIES COMPILE_DEFINITIONS SF_DEFAULT_BODY_KEY="${SF_DEFAULT_BODY_KEY}")
+set(SF_DEFAULT_BODY_KEY ${SF_DEFAULT_BODY_KEY} PARENT_SCOPE)  # apps/cli writes the build's copy of the body
 target_compile_definitions(sf_io PUBLIC SKELFORMER_HAVE_YAML_CPP=${SF_IO_YAML_CPP})
 # One test executable per format keeps one reader's broken test from blocking the others.
 file(GLOB SF_IO_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)

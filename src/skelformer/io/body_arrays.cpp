@@ -14,7 +14,8 @@
 namespace skelformer {
 namespace {
 
-constexpr int kFormat = 1;  // the cache file's layout (default_body_cache.h); bump when it changes
+constexpr int kFormat = 1;  // the cache file's layout (default_body_cache.h); bump when it changes (apps/cli/CMakeLists.txt
+                            // names the build's copy of the body with it too)
 const char* kReg = "kpreg_";
 const char* kNames = "kpnames_";
 
@@ -91,7 +92,11 @@ std::string default_body_cache_path() {
   } else {
     return "";
   }
-  return fmt::format("{}/default_body-{}-v{}.npz", dir, SF_DEFAULT_BODY_KEY, kFormat);
+  return dir + "/" + default_body_cache_file_name();
+}
+
+std::string default_body_cache_file_name() {
+  return fmt::format("default_body-{}-v{}.npz", SF_DEFAULT_BODY_KEY, kFormat);
 }
 
 BodyArrays read_default_body_cache_arrays(const std::string& path) {

@@ -37,9 +37,11 @@ struct BodyArrays {
   void validate(const std::string& what) const;
 };
 
-/// The default body's cache file path (<dir>/default_body-<key>-v<format>.npz, see default_body_cache.h), or ""
+/// The default body's cache file path (<dir>/default_body_cache_file_name(), see default_body_cache.h), or ""
 /// when caching is off (SKELFORMER_CACHE=off) or no directory is known.
 std::string default_body_cache_path();
+/// "default_body-<key>-v<format>.npz": the key follows the generator's sources, so the name says which body it is.
+std::string default_body_cache_file_name();
 
 /// Reads a default body cache file; throws Error naming the file and the array when it is not a complete default
 /// body (missing or misshaped array, NaN, wrong family).
