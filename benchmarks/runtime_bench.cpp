@@ -61,7 +61,7 @@ void BM_RuntimeSolve(benchmark::State& state) {
   const auto kp = frames(w, n);
   const std::vector<float> conf(n * K, 1.0f);
   for (auto _ : state) {
-    auto r = solver.solve(n, K, kp.data(), conf.data(), w.meta.layout, SolveSettings{});
+    auto r = solver.solve(kp, conf, K, w.meta.layout, SolveSettings{});
     benchmark::DoNotOptimize(r.poses.data());
   }
   state.SetItemsProcessed(state.iterations() * n);

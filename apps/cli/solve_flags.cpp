@@ -114,7 +114,11 @@ int run_solve_without_libtorch(const SolveFlags& flags) {
   log_info(fmt::format("solve: {} frames of '{}' with {}, solver transformer (mirror test {}; without LibTorch)",
                        k.frames, k.layout, wpath, settings.mirror_test ? "on" : "off"));
   const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  auto r = solver.solve(k.frames, k.num_keypoints, k.keypoints.data(), k.confidence.data(), k.layout, settings);
+  // The triangulation diagnostics are not needed, and the keypoints are freed once the solver has its copies
+  // (docs/memory.md).
+  std::vector<float>().swap(k.reprojection_error);
+  std::vector<int32_t>().swap(k.views_used);
+  auto r = solver.solve(std::move(k.keypoints), std::move(k.confidence), k.num_keypoints, k.layout, settings);
   {
     std::string t = fmt::format("loading {:.2f} s", load_s);
     double solve_s = 0;

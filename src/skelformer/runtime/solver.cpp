@@ -62,9 +62,15 @@ Solver::Solver(const WeightsFile& w, const BodyArrays& body, const std::string& 
 
 Solver::~Solver() = default;
 
-SolveOutput Solver::solve(int64_t F, int64_t K_in, const float* keypoints_in, const float* confidence_in,
+SolveOutput Solver::solve(std::vector<float> keypoints_vec, std::vector<float> confidence_vec, int64_t K_in,
                           const std::string& layout, const SolveSettings& opt) const {
   opt.validate();
+  SF_THROW_IF(K_in < 1 || confidence_vec.size() % K_in != 0 || keypoints_vec.size() != confidence_vec.size() * 3,
+              "solve: keypoints ({} values) and confidence ({} values) do not make [F, K = {}, 3] and [F, K]",
+              keypoints_vec.size(), confidence_vec.size(), K_in);
+  const int64_t F = static_cast<int64_t>(confidence_vec.size()) / K_in;
+  const float* keypoints_in = keypoints_vec.data();
+  const float* confidence_in = confidence_vec.data();
   SF_THROW_IF(opt.vertices, "solve: the LibTorch-free path does not write vertices");
   const auto& model_layout = get_layout(meta_.layout);
   const int64_t K = model_layout.size(), J = body_->num_joints(), S = meta_.options.num_betas;
@@ -101,6 +107,8 @@ SolveOutput Solver::solve(int64_t F, int64_t K_in, const float* keypoints_in, co
       ++r.visible_count[f];
     }
   }
+  std::vector<float>().swap(keypoints_vec);  // the input is in kp / weight now
+  std::vector<float>().swap(confidence_vec);
   const int64_t empty = std::count(r.visible_count.begin(), r.visible_count.end(), 0);
   if (empty > 0)
     log_warn(fmt::format("solve: {} of {} frames have no visible keypoint (their pose is the mean pose)", empty, F));

@@ -70,8 +70,10 @@ class Solver {
   Solver(const Solver&) = delete;
   Solver& operator=(const Solver&) = delete;
 
-  /// keypoints [F, K, 3] metres (NaN allowed where missing), confidence [F, K] in [0, 1], in `layout`.
-  SolveOutput solve(int64_t frames, int64_t num_keypoints, const float* keypoints, const float* confidence,
+  /// keypoints [F, K, 3] metres (NaN allowed where missing), confidence [F, K] in [0, 1], in `layout`, K =
+  /// num_keypoints. Both are taken by value and freed once read: move a long capture's arrays in, so that they are
+  /// not held beside the solver's own copies (docs/memory.md).
+  SolveOutput solve(std::vector<float> keypoints, std::vector<float> confidence, int64_t num_keypoints,
                     const std::string& layout, const SolveSettings& settings) const;
 
   const WeightsMeta& meta() const { return meta_; }
