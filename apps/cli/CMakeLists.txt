@@ -5,7 +5,7 @@
 # sf_cli_plain holds what both need and what must not pull LibTorch into the launcher: the solve and fit flags,
 # argument parsing and the LibTorch-free solve.
 set(SF_CLI_PLAIN_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/fit_flags.cpp ${CMAKE_CURRENT_SOURCE_DIR}/solve_flags.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/parse_args.cpp)
+    ${CMAKE_CURRENT_SOURCE_DIR}/command.cpp)
 add_library(sf_cli_plain STATIC ${SF_CLI_PLAIN_SOURCES})
 target_include_directories(sf_cli_plain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(sf_cli_plain PRIVATE -Wall -Wextra -Wno-unused-parameter)

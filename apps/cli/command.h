@@ -31,6 +31,9 @@ struct CommandRegistrar {
 /// to return (0 for --help, 2 for a parse error, message printed).
 int parse_args(CLI::App& app, const std::vector<std::string>& args);
 
+/// fn's exit code; an Error it throws (bad input) is logged and gives 1, any other exception 3.
+int run_guarded(const std::function<int()>& fn);
+
 }  // namespace skelformer::cli
 
 #define SF_CONCAT_INNER(a, b) a##b

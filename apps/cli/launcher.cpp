@@ -68,16 +68,9 @@ int main(int argc, char** argv) {
   if (argc >= 2 && std::strcmp(argv[1], "solve") == 0) {
     skelformer::keep_freed_memory();
     init_threads();
-    try {
-      const int rc = solve_here(std::vector<std::string>(argv + 2, argv + argc));
-      if (rc >= 0) return rc;
-    } catch (const skelformer::Error& e) {
-      skelformer::log_error(e.what());
-      return 1;
-    } catch (const std::exception& e) {
-      skelformer::log_error(std::string("unexpected failure: ") + e.what());
-      return 3;
-    }
+    const std::vector<std::string> args(argv + 2, argv + argc);
+    const int rc = skelformer::cli::run_guarded([&] { return solve_here(args); });
+    if (rc >= 0) return rc;
   }
   return hand_over(argv);
 }

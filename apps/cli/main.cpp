@@ -63,15 +63,7 @@ int main(int argc, char** argv) {
   for (const auto& c : skelformer::cli::command_table()) {
     if (c.name != name) continue;
     std::vector<std::string> args(argv + 2, argv + argc);
-    try {
-      return c.run(args);
-    } catch (const skelformer::Error& e) {
-      skelformer::log_error(e.what());
-      return 1;
-    } catch (const std::exception& e) {
-      skelformer::log_error(std::string("unexpected failure: ") + e.what());
-      return 3;
-    }
+    return skelformer::cli::run_guarded([&] { return c.run(args); });
   }
   std::fprintf(stderr, "skelformer: unknown command '%s'\n\n", name.c_str());
   usage(stderr);

@@ -3,5 +3,5 @@
 # Levenberg-Marquardt pose refinement (pose_refine.h). The training loss uses the same body forward.
 sf_module_sources(SF_FIT_SOURCES)
 sf_add_library(NAME fit SOURCES ${SF_FIT_SOURCES}
-  DEPS sf_core_torch sf_geometry sf_keypoints sf_body PRIVATE_DEPS TORCH)
+  DEPS sf_runtime sf_core_torch sf_geometry sf_keypoints sf_body PRIVATE_DEPS TORCH)
 sf_add_module_tests(MODULE fit TIMEOUT 300 DEPS sf_fit)

@@ -17,28 +17,9 @@
 #include <cstdint>
 
 #include "skelformer/fit/body_subset.h"
+#include "skelformer/runtime/fit_options.h"  // PoseRefineOptions
 
 namespace skelformer {
-
-struct PoseRefineOptions {
-  int iterations = 2;          // Levenberg-Marquardt steps (from the network's answer, 1-2 converge)
-  double prior = 0.05;         // weight of the squared rotation change (m^2 per rad^2 per unit confidence); > 0
-  // adaptive_prior: the prior follows the keypoints' noise, estimated from a probe fit with probe_prior on up to
-  // probe_frames frames: prior = (max(sigma, noise_floor_m) / rotation_sigma)^2 (MAP weighting with Gaussian
-  // keypoint noise sigma per axis and Gaussian rotation errors rotation_sigma per axis around the network's
-  // answer); `prior` is then unused.
-  bool adaptive_prior = true;
-  double rotation_sigma = 0.075;  // rad
-  double noise_floor_m = 0.005;
-  double probe_prior = 0.01;
-  int64_t probe_frames = 256;
-  int64_t joints = 22;         // refine joints [0, joints): 22 = the body (root to wrists), 52 = with fingers
-  double inlier_m = 0.05;      // residuals beyond this are down-weighted (w * inlier_m / r)
-  double damping = 1e-3;       // Levenberg-Marquardt: H + damping diag(H) at the start, per frame x0.3 / x10
-  int64_t min_keypoints = 6;   // frames with fewer weighted keypoints keep their rotations
-  int64_t batch = 128;         // frames per step (512 was 1.5x slower: its temporaries left the cache)
-  void validate(int64_t num_joints) const;
-};
 
 struct PoseRefine {
   at::Tensor rotations;  // [F, J, 3, 3] local

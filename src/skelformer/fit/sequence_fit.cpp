@@ -33,11 +33,6 @@ at::Tensor robust_translation(const at::Tensor& kp, const at::Tensor& y, const a
   return t;
 }
 
-void ShapeFitOptions::validate() const {
-  SF_THROW_IF(!(prior > 0), "shape fit: prior must be > 0, got {}", prior);
-  SF_THROW_IF(max_frames < 1, "shape fit: max_frames must be >= 1, got {}", max_frames);
-  SF_THROW_IF(reweightings < 0 || !(inlier_m > 0), "shape fit: reweightings >= 0 and inlier_m > 0 expected");
-}
 
 at::Tensor fit_sequence_betas(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& keypoints,
                               const at::Tensor& weight, const at::Tensor& betas_init, const ShapeFitOptions& opt) {

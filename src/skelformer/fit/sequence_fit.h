@@ -13,6 +13,7 @@
 #include <cstdint>
 
 #include "skelformer/fit/body_subset.h"
+#include "skelformer/runtime/fit_options.h"  // RootFitOptions, ShapeFitOptions
 
 namespace skelformer {
 
@@ -25,28 +26,12 @@ at::Tensor robust_weights(const at::Tensor& w, const at::Tensor& residual, doubl
 at::Tensor robust_translation(const at::Tensor& kp, const at::Tensor& y, const at::Tensor& w, int reweightings,
                               double inlier_m);
 
-struct ShapeFitOptions {
-  double prior = 3e-3;       // weight of |b - b_init|^2 (m^2 per unit confidence); > 0
-  int64_t max_frames = 256;  // frames used (evenly spaced over the sequence)
-  int reweightings = 2;      // robust passes: keypoints farther than inlier_m from the fit are down-weighted
-  double inlier_m = 0.05;
-  void validate() const;
-};
-
 /// One shape for a sequence: minimises over b and a free translation t_f per frame
 ///   sum_f,k w_fk |kp_k(R_f, b) + t_f - y_fk|^2 + prior |b - b_init|^2
 /// rotations [F, J, 3, 3] local, keypoints [F, K, 3] metres in the subset's layout (any finite value where
 /// w = 0), weight [F, K] >= 0, b_init [S] -> b [S] (CPU float). With no weighted keypoint, b = b_init.
 at::Tensor fit_sequence_betas(const BodySubset& subset, const at::Tensor& rotations, const at::Tensor& keypoints,
                               const at::Tensor& weight, const at::Tensor& betas_init, const ShapeFitOptions& options);
-
-struct RootFitOptions {
-  bool rotate = true;        // false: translation only
-  int reweightings = 2;      // robust passes (as in ShapeFitOptions)
-  double inlier_m = 0.05;
-  int64_t min_keypoints = 6;  // frames with fewer weighted keypoints keep their root rotation
-  int64_t batch = 1024;      // frames per body forward
-};
 
 struct RootFit {
   at::Tensor root;   // [F, 3, 3] the refined root (joint 0) rotation

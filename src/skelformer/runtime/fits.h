@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "skelformer/runtime/fit_options.h"
 #include "skelformer/runtime/keypoint_body.h"
 #include "skelformer/runtime/rotation3.h"
 
@@ -30,14 +31,6 @@ double robust_weight(double w, double residual, double inlier_m);
 Vec3 robust_translation(int64_t K, const Vec3* kp, const float* y, const float* w, int reweightings,
                         double inlier_m);
 
-struct RootFitOptions {
-  bool rotate = true;         // false: translation only
-  int reweightings = 2;       // robust passes: keypoints farther than inlier_m from the fit are down-weighted
-  double inlier_m = 0.05;
-  int64_t min_keypoints = 6;  // frames with fewer weighted keypoints keep their root rotation
-  int64_t batch = 1024;       // unused here (every frame is posed on its own); kept to mirror fit/sequence_fit.h
-  void validate() const;
-};
 
 struct RootFit {
   std::vector<float> root;   // [F, 3, 3] the refined root (joint 0) rotation
@@ -49,13 +42,6 @@ struct RootFit {
 RootFit fit_root(const KeypointBody& body, int64_t F, const float* rotations, const std::vector<float>& betas,
                  const float* keypoints, const float* weight, const RootFitOptions& options);
 
-struct ShapeFitOptions {
-  double prior = 3e-3;       // weight of |b - b_init|^2 (m^2 per unit confidence); > 0
-  int64_t max_frames = 256;  // frames used (evenly spaced over the sequence)
-  int reweightings = 2;      // robust passes
-  double inlier_m = 0.05;
-  void validate() const;
-};
 
 /// One shape for the sequence: minimises over b and a free translation t_f per frame
 ///   sum_f,k w_fk |kp_k(R_f, b) + t_f - y_fk|^2 + prior |b - b_init|^2
@@ -64,23 +50,6 @@ std::vector<float> fit_sequence_betas(const KeypointBody& body, int64_t F, const
                                       const float* keypoints, const float* weight,
                                       const std::vector<float>& betas_init, const ShapeFitOptions& options);
 
-struct PoseRefineOptions {
-  int iterations = 2;             // Levenberg-Marquardt steps
-  double prior = 0.05;            // weight of the squared rotation change (m^2 per rad^2 per unit confidence)
-  // adaptive_prior: prior = (max(sigma, noise_floor_m) / rotation_sigma)^2 with sigma the keypoint noise
-  // estimated by a probe fit with probe_prior on up to probe_frames frames; `prior` is then unused.
-  bool adaptive_prior = true;
-  double rotation_sigma = 0.075;  // rad
-  double noise_floor_m = 0.005;
-  double probe_prior = 0.01;
-  int64_t probe_frames = 256;
-  int64_t joints = 22;            // refine joints [0, joints): 22 = the body, 52 = with fingers
-  double inlier_m = 0.05;
-  double damping = 1e-3;          // H + damping * (block means of diag H) at the start; per frame x0.3 / x10
-  int64_t min_keypoints = 6;      // frames with fewer weighted keypoints keep their rotations
-  int64_t batch = 128;            // unused here; kept to mirror fit/pose_refine.h
-  void validate(int64_t num_joints) const;
-};
 
 struct PoseRefine {
   std::vector<float> rotations;  // [F, J, 3, 3] local

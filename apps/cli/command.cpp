@@ -1,5 +1,8 @@
-// parse_args (command.h): shared by the CLI's commands and the launcher's solve.
+// parse_args and run_guarded (command.h): shared by the CLI's commands and the launcher's solve.
 #include "command.h"
+
+#include "skelformer/core/check.h"
+#include "skelformer/core/log.h"
 
 namespace skelformer::cli {
 
@@ -14,6 +17,18 @@ int parse_args(CLI::App& app, const std::vector<std::string>& args) {
     return rc == 0 ? 0 : 2;
   }
   return -1;
+}
+
+int run_guarded(const std::function<int()>& fn) {
+  try {
+    return fn();
+  } catch (const Error& e) {
+    log_error(e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    log_error(std::string("unexpected failure: ") + e.what());
+    return 3;
+  }
 }
 
 }  // namespace skelformer::cli
