@@ -1,9 +1,12 @@
 // Tests of runtime/keypoint_body.h and runtime/fits.h against the LibTorch code they replace (fit/body_subset.h,
 // fit/sequence_fit.h, fit/pose_refine.h, geometry/rotation.h) on the default body: random network-like poses and
 // shapes, keypoints with noise, missing keypoints (weight 0, any value), outliers, frames with too few keypoints;
-// a copy of the body with random pose correctives; thread-count independence; input errors.
+// a copy of the body with random pose correctives; thread-count independence (and the whole solve's independence of the
+// heap's state); input errors.
 #include <gtest/gtest.h>
 #include <omp.h>
+
+#include <cstring>
 #include <torch/torch.h>
 
 #include "skelformer/body/body_model.h"
@@ -14,6 +17,8 @@
 #include "skelformer/geometry/rotation.h"
 #include "skelformer/io/default_body_cache.h"
 #include "skelformer/runtime/fits.h"
+#include "skelformer/runtime/solver.h"
+#include "skelformer/runtime/weights_file.h"
 
 namespace skelformer {
 namespace {
@@ -366,6 +371,35 @@ TEST(Fits, ResultsDoNotDependOnTheThreadCount) {
   auto one = run(1), three = run(3);
   omp_set_num_threads(before);
   EXPECT_TRUE(one == three);
+}
+
+// The whole solve gives the same bits whatever the heap looked like when the solver was built and whatever the
+// thread count: Eigen's vectorised kernels split a sum at the first aligned element, so storage of unknown
+// alignment (the weights once were) made the last bits depend on, say, the length of the output path.
+TEST(Solver, AnswersDoNotDependOnTheHeapOrTheThreadCount) {
+  const int64_t F = 40;
+  auto s = scene(subset(), F, 12, 0.02);
+  const std::string path = std::string(SKELFORMER_SOURCE_DIR) + "/weights/" + kDefaultWeightsFile;
+  const WeightsFile weights = read_weights_file(path);
+  const BodyArrays arrays = arrays_of(body());
+  auto solve = [&](int heap_shift, int threads) {
+    std::vector<std::unique_ptr<char[]>> shift;  // blocks of odd sizes held while the solver is built and runs
+    for (int i = 0; i < heap_shift; ++i) shift.emplace_back(new char[8 * i + 24]);
+    const rt::Solver solver(weights, arrays, path);
+    omp_set_num_threads(threads);
+    return solver.solve(floats(s.keypoints), floats(s.weight), 65, "wholebody65", SolveSettings{});
+  };
+  const int before = omp_get_max_threads();
+  const rt::SolveOutput ref = solve(0, 2);
+  for (int shift = 1; shift <= 6; ++shift) {
+    const rt::SolveOutput r = solve(shift, shift % 2 ? 1 : 3);
+    EXPECT_TRUE(r.poses == ref.poses) << "heap shift " << shift;
+    EXPECT_TRUE(r.shape == ref.shape) << "heap shift " << shift;
+    EXPECT_TRUE(r.trans == ref.trans) << "heap shift " << shift;
+    EXPECT_EQ(std::memcmp(r.keypoint_error.data(), ref.keypoint_error.data(), F * sizeof(float)), 0)  // NaN: none
+        << "heap shift " << shift;
+  }
+  omp_set_num_threads(before);
 }
 
 TEST(Fits, BadInputIsAnError) {

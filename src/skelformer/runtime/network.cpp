@@ -20,12 +20,14 @@
 #include <set>
 
 #include "skelformer/core/check.h"
+#include "skelformer/runtime/aligned_vector.h"
 #include "skelformer/runtime/rotation3.h"
 
 namespace skelformer::runtime {
 namespace {
 
 using Index = Eigen::Index;
+using Floats = AlignedVector<float>;  // weights: aligned, so that the rounding does not depend on the heap
 using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Mat = Eigen::Map<RowMatrix, 0, Eigen::OuterStride<>>;
 using CMat = Eigen::Map<const RowMatrix, 0, Eigen::OuterStride<>>;
@@ -65,8 +67,8 @@ struct Affine {
 };
 
 struct Linear {
-  std::vector<float> w;  // [in, out] row-major
-  std::vector<float> b;  // [out]
+  Floats w;  // [in, out] row-major
+  Floats b;  // [out]
   Index in = 0, out = 0;
   /// Output columns [c0, c0 + cols) (cols -1: all).
   Affine view(Index c0 = 0, Index cols = -1) const {
@@ -97,7 +99,7 @@ void relu(float* p, Index count) {
 }
 
 struct LayerNorm {
-  std::vector<float> w, b;  // [E]
+  Floats w, b;  // [E]
   // Rows of X [n, E] normalised in place (biased variance, as LibTorch).
   void apply(float* X, Index n) const {
     const Index E = static_cast<Index>(w.size());
@@ -280,14 +282,14 @@ class Arrays {
  public:
   Arrays(const std::map<std::string, NpyArray>& a, const std::string& what) : a_(a), what_(what) {}
 
-  std::vector<float> get(const std::string& name, const std::vector<int64_t>& shape) {
+  Floats get(const std::string& name, const std::vector<int64_t>& shape) {
     const auto it = a_.find(name);
     SF_THROW_IF(it == a_.end(), "{}: missing array 'model/{}' (expected float32 {} for these options)", what_, name,
                 shape_text(shape));
     const NpyArray& a = it->second;
     SF_THROW_IF(a.dtype != DType::kFloat32 || a.shape != shape, "{}: 'model/{}' is {} {}, expected float32 {}",
                 what_, name, dtype_name(a.dtype, a.itemsize), a.shape_str(), shape_text(shape));
-    std::vector<float> v(static_cast<size_t>(a.numel()));
+    Floats v(static_cast<size_t>(a.numel()));
     if (!v.empty()) a.copy_to(v.data());
     for (float x : v) SF_THROW_IF(!std::isfinite(x), "{}: 'model/{}' holds NaN or Inf", what_, name);
     taken_.insert(name);
@@ -296,7 +298,7 @@ class Arrays {
   // A LibTorch linear layer: weight [out, in], bias [out] -> input-major.
   Linear linear(const std::string& weight, const std::string& bias, Index in, Index out) {
     const auto w = get(weight, {out, in});
-    Linear l{std::vector<float>(w.size()), get(bias, {out}), in, out};
+    Linear l{Floats(w.size()), get(bias, {out}), in, out};
     mat(l.w.data(), in, out, out) = cmat(w.data(), out, in, in).transpose();
     return l;
   }
@@ -338,7 +340,7 @@ Mlp load_shared_mlp(Arrays& a, const std::string& name, Index in, Index hidden, 
 // GroupedResidualHead `name`: w_in [G, in, H], b_in [G, H], w_block<i> [G, H, H], b_block<i>, w_out [G, H, out].
 Mlp load_grouped_mlp(Arrays& a, const std::string& name, Index G, Index in, Index hidden, int blocks, Index out) {
   struct Layer {
-    std::vector<float> w, b;
+    Floats w, b;
     Index in, out;
   };
   std::vector<Layer> layers;
@@ -357,7 +359,7 @@ Mlp load_grouped_mlp(Arrays& a, const std::string& name, Index G, Index in, Inde
       const float* w = l.w.data() + g * l.in * l.out;
       const float* b = l.b.data() + g * l.out;
       m.groups[g].push_back(
-          Linear{std::vector<float>(w, w + l.in * l.out), std::vector<float>(b, b + l.out), l.in, l.out});
+          Linear{Floats(w, w + l.in * l.out), Floats(b, b + l.out), l.in, l.out});
     }
   return m;
 }
@@ -368,22 +370,22 @@ struct Network::Weights {
   SkelFormerOptions o;
   std::vector<int64_t> parents;
   Index K, J, E, H, D, S, F, Hh;
-  std::vector<float> token_const;     // [K, E] keypoint-ID part of the input embedding, plus its bias
-  std::vector<float> coord_w;         // [3, E] its rows for the keypoint's x, y, z
+  Floats token_const;     // [K, E] keypoint-ID part of the input embedding, plus its bias
+  Floats coord_w;         // [3, E] its rows for the keypoint's x, y, z
   std::vector<Block> encoder, pose, shape;
-  std::vector<float> pose_query0;     // [J, E] pose decoder block 0 after its self-attention and norm1 (the
+  Floats pose_query0;     // [J, E] pose decoder block 0 after its self-attention and norm1 (the
                                       // joint queries are the same for every frame, and so is that)
-  std::vector<float> pose_cross_q0;   // [J, E] its cross-attention queries
-  std::vector<float> shape_query;     // [E]
-  std::vector<float> shape_cross_q0;  // [E] shape decoder block 0's cross-attention query
+  Floats pose_cross_q0;   // [J, E] its cross-attention queries
+  Floats shape_query;     // [E]
+  Floats shape_cross_q0;  // [E] shape decoder block 0's cross-attention query
   Mlp pose_head, shape_head;          // pose_head grouped [J] with per_joint_head
-  std::vector<float> mean_pose;       // [J, 3, 3] Theta_m
+  std::vector<float> mean_pose;  // [J, 3, 3] Theta_m
   std::vector<Mat3d> mean_local;      // [J] Theta_m in float64
   std::vector<Mat3d> mean_global;     // [J] G_m, Theta_m chained along the tree (global_rotations)
-  std::vector<float> self_bias_t;     // [J, padded(J)] the pose self-attention bias [J, J] transposed (attend);
+  Floats self_bias_t;     // [J, padded(J)] the pose self-attention bias [J, J] transposed (attend);
                                       // empty with kinematic_distance 0
-  std::vector<float> frame_template;  // [K, 3] canonical-frame rest keypoints
-  std::vector<float> frame_weights;   // [K]
+  Floats frame_template;  // [K, 3] canonical-frame rest keypoints
+  Floats frame_weights;   // [K]
 };
 
 namespace {
@@ -396,8 +398,9 @@ struct Buffers {
   double *frames, *G;  // [n, 3, 3] world_from_canonical; [J, 3, 3] one frame's global rotations
 };
 
-// The buffers for chunks of up to n frames in a workspace's vectors (grown as needed), each 64-byte aligned.
-Buffers buffers_in(const Weights& w, Index n, std::vector<float>& fv, std::vector<double>& dv,
+// The buffers for chunks of up to n frames in a workspace's vectors (grown as needed), each 64-byte aligned (the
+// vectors are, and every size is padded to 16 floats).
+Buffers buffers_in(const Weights& w, Index n, AlignedVector<float>& fv, AlignedVector<double>& dv,
                    std::vector<int>& iv) {
   const Index NK = n * w.K, NJ = n * w.J, L = std::max(w.K, w.J), Lp = padded(L);
   const Index sizes[] = {NK * 3, NK * w.E, NK * 3 * w.E, std::max(NK, NJ) * w.E, NJ * w.E, NJ * 3 * w.E,
@@ -406,10 +409,10 @@ Buffers buffers_in(const Weights& w, Index n, std::vector<float>& fv, std::vecto
   Buffers b{};
   float** dest[] = {&b.kp, &b.x, &b.big, &b.att, &b.q, &b.qbig, &b.h1, &b.h2, &b.M, &b.s, &b.sq,
                     &b.scratch.qt, &b.scratch.pt, &b.scratch.ot, &b.scratch.sum};
-  size_t total = kLanes;  // room to align the first
+  size_t total = 0;
   for (Index size : sizes) total += static_cast<size_t>(padded(size));
   if (fv.size() < total) fv.resize(total);
-  float* p = fv.data() + (64 - reinterpret_cast<uintptr_t>(fv.data()) % 64) % 64 / sizeof(float);
+  float* p = fv.data();
   for (size_t i = 0; i < std::size(sizes); ++i) *dest[i] = p, p += padded(sizes[i]);
   if (dv.size() < static_cast<size_t>(9 * (n + w.J))) dv.resize(9 * (n + w.J));
   if (iv.size() < static_cast<size_t>(L + 3)) iv.resize(L + 3);
@@ -604,7 +607,10 @@ Network::Network(const SkelFormerOptions& o, const std::vector<int64_t>& parents
                                   : load_shared_mlp(a, "pose_head", E, o.head_hidden, o.head_blocks, 9);
   w->shape_head = load_shared_mlp(a, "shape_head", E, o.head_hidden, o.head_blocks, w->S);
   w->shape_query = a.get("shape_query", {1, E});
-  w->mean_pose = a.get("mean_pose", {J, 3, 3});
+  {
+    const Floats m = a.get("mean_pose", {J, 3, 3});
+    w->mean_pose.assign(m.begin(), m.end());
+  }
   const auto bias = a.get("self_bias", o.kinematic_distance > 0 ? std::vector<int64_t>{J, J} : std::vector<int64_t>{0});
   if (!bias.empty()) {
     w->self_bias_t.assign(J * padded(J), 0.f);
@@ -693,7 +699,7 @@ void predict(const Network& net, int64_t B, const float* keypoints, const uint8_
 #pragma omp parallel
   {
     Network::Workspace ws;
-    std::vector<float> mkp, mrot, mbetas;  // the mirrored chunk [n, K, 3] and its answer
+    Floats mkp, mrot, mbetas;  // the mirrored chunk [n, K, 3] and its answer
     std::vector<uint8_t> mvis;
 #pragma omp for schedule(dynamic)
     for (int64_t c = 0; c < chunks; ++c) {

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "skelformer/core/npy.h"
+#include "skelformer/runtime/aligned_vector.h"
 #include "skelformer/runtime/skelformer_options.h"
 
 namespace skelformer::runtime {
@@ -42,8 +43,8 @@ class Network {
 
    private:
     friend class Network;
-    std::vector<float> f_;   // float buffers of one chunk
-    std::vector<double> d_;  // per-frame canonical frames [chunk, 3, 3]
+    AlignedVector<float> f_;   // float buffers of one chunk
+    AlignedVector<double> d_;  // per-frame canonical frames [chunk, 3, 3]
     std::vector<int> i_;     // attention's key list
   };
 
