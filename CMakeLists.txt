@@ -31,6 +31,13 @@ find_package(Torch REQUIRED)
 # compiled with OpenMP (LibTorch's parallel backend here). Without it the batch-parallel paths run serially.
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+# One Eigen memory ABI in every object of the program. By default the kernels compiled with -march=native
+# (AVX-512: 64-byte blocks from Eigen's own offset allocator) and the rest (16 bytes: the system malloc) disagree,
+# and inline Eigen functions of one name (aligned_malloc, the matrix-product kernels) exist in both kinds of object
+# while the linker keeps one copy of each: a block could be taken by one scheme and loaded or freed by the other.
+# Heap blocks are 64-byte aligned everywhere and fixed-size objects 16 (the x86-64 default); only the instruction
+# sets differ.
+add_compile_definitions(EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(nlohmann_json REQUIRED)
