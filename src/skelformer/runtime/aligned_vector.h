@@ -5,10 +5,11 @@
 // the first aligned one separately, so the rounding of a sum depends on where its array happens to start, i.e. on
 // the heap's state (which changes with, say, the length of an output path). With every such array aligned the
 // runtime's answers are the same bits whatever the heap looked like (runtime_test AnswersDoNotDependOnTheHeap).
-// Plain operator new with an alignment: no Eigen type, so the header is safe in code compiled with other
-// instruction sets.
+// No Eigen type, so the header is safe in code compiled with other instruction sets.
 #pragma once
 #include <cstddef>
+#include <cstdint>
+#include <cstdlib>
 #include <new>
 #include <vector>
 
@@ -17,12 +18,25 @@ namespace skelformer::runtime {
 template <class T>
 struct CacheLineAllocator {
   using value_type = T;
-  static constexpr std::align_val_t kAlignment{64};
+  static constexpr std::size_t kAlignment = 64;
   CacheLineAllocator() = default;
   template <class U>
   CacheLineAllocator(const CacheLineAllocator<U>&) noexcept {}
-  T* allocate(std::size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kAlignment)); }
-  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, kAlignment); }
+  // malloc(bytes + 64) and the offset to the aligned start in the byte before it. Not aligned_alloc: glibc's
+  // memalign leaves a freed block unusable for the next request of the same size when the two start at other
+  // offsets, and the per-call workspaces then pile up (+19 MB of peak memory in a 4,097-frame solve).
+  T* allocate(std::size_t n) {
+    if (n > (static_cast<std::size_t>(-1) - kAlignment) / sizeof(T)) throw std::bad_alloc();
+    auto* raw = static_cast<unsigned char*>(std::malloc(n * sizeof(T) + kAlignment));
+    if (raw == nullptr) throw std::bad_alloc();
+    const std::size_t offset = kAlignment - reinterpret_cast<std::uintptr_t>(raw) % kAlignment;  // 1..64
+    raw[offset - 1] = static_cast<unsigned char>(offset);
+    return reinterpret_cast<T*>(raw + offset);
+  }
+  void deallocate(T* p, std::size_t) noexcept {
+    auto* start = reinterpret_cast<unsigned char*>(p);
+    std::free(start - start[-1]);
+  }
   template <class U>
   bool operator==(const CacheLineAllocator<U>&) const noexcept { return true; }
   template <class U>
