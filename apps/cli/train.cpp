@@ -22,6 +22,11 @@ void print_eval(const std::string& label, const EvalMetrics& m) {
               m.mpvpe_mm, m.pa_mpvpe_mm, m.rotation_error_deg, m.body_rotation_error_deg);
   std::printf("%-16s MPVPE breakdown: body vertices %.1f mm; pose only %.1f mm, shape only %.1f mm; translation error %.1f mm\n",
               "", m.mpvpe_body_mm, m.mpvpe_pose_only_mm, m.mpvpe_shape_only_mm, m.trans_error_mm);
+  if (!m.region_mpvpe_mm.empty()) {
+    std::string t;
+    for (const auto& [region, mm] : m.region_mpvpe_mm) t += fmt::format("{}{} {:.1f}", t.empty() ? "" : ", ", region, mm);
+    std::printf("%-16s body vertices by region (mm): %s\n", "", t.c_str());
+  }
   if (m.noise_estimate_mm >= 0)
     std::printf("%-16s keypoint noise estimated by the pose refinement: %.1f mm per axis (mean over clips)\n", "",
                 m.noise_estimate_mm);

@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <iterator>
 
 #include "skelformer/body/body.h"
 #include "skelformer/core/log.h"
@@ -30,6 +31,17 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   auto body_vertex = std::get<1>(body.weights.max(1)).lt(22).cpu();
   auto body_vertex_f = body_vertex.to(torch::kDouble);
   const double n_body_vertices = body_vertex_f.sum().item<double>();
+  // Body regions by the vertex's joint (SMPL+H order): region r's vertices are region_mask[r] [V].
+  const std::pair<const char*, std::vector<int64_t>> regions[] = {
+      {"torso", {0, 3, 6, 9, 13, 14}}, {"head", {12, 15}}, {"arms", {16, 17, 18, 19}}, {"hands", {20, 21}},
+      {"legs", {1, 2, 4, 5, 7, 8, 10, 11}}};
+  const auto vertex_joint = std::get<1>(body.weights.max(1)).cpu();
+  std::vector<at::Tensor> region_mask;
+  std::vector<double> region_count, region_sum(std::size(regions), 0.0);
+  for (const auto& [name, joints] : regions) {
+    region_mask.push_back(torch::isin(vertex_joint, torch::tensor(joints)).to(torch::kDouble));
+    region_count.push_back(std::max(1.0, region_mask.back().sum().item<double>()));
+  }
   double svb = 0, spa = 0;
   double sj = 0, sv = 0, sr = 0, sb = 0, sv_pose = 0, sv_shape = 0, st = 0, sn = 0;
   int64_t noise_clips = 0;
@@ -69,6 +81,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     sv += vertex_error.mean(1).sum().item<double>();
     spa += pa_mpjpe_per_sample(r.vertices, GV).sum().item<double>();
     svb += (vertex_error * body_vertex_f).sum().item<double>() / n_body_vertices;
+    for (size_t i = 0; i < region_mask.size(); ++i)
+      region_sum[i] += (vertex_error * region_mask[i]).sum().item<double>() / region_count[i];
     auto g = geodesic_distance(r.rotations, R);
     sr += g.mean(1).sum().item<double>();
     sb += g.slice(1, 0, 22).mean(1).sum().item<double>();
@@ -101,6 +115,8 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
     m.mpvpe_pose_only_mm = 1000.0 * sv_pose / m.frames;
     m.mpvpe_shape_only_mm = 1000.0 * sv_shape / m.frames;
     m.trans_error_mm = 1000.0 * st / m.frames;
+    for (size_t i = 0; i < std::size(regions); ++i)
+      m.region_mpvpe_mm.emplace_back(regions[i].first, 1000.0 * region_sum[i] / m.frames);
     if (noise_clips > 0) m.noise_estimate_mm = 1000.0 * sn / noise_clips;
     m.rotation_error_deg = 180.0 / M_PI * sr / m.frames;
     m.body_rotation_error_deg = 180.0 / M_PI * sb / m.frames;

@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "skelformer/ik/solver.h"
@@ -42,6 +43,9 @@ struct EvalMetrics {
   double pa_mpvpe_mm = 0;    // MPVPE after each frame's similarity alignment (geometry/metrics.h)
   double mpvpe_pose_only_mm = 0, mpvpe_shape_only_mm = 0, trans_error_mm = 0;  // breakdown (see above)
   double noise_estimate_mm = -1;  // mean over clips of solve's keypoint noise estimate (-1: not estimated)
+  // MPVPE over the body vertices of each region (largest skinning weight on its joints): "torso" (pelvis, spine,
+  // collars), "head" (neck, head), "arms" (shoulders, elbows), "hands" (wrists: the palms), "legs" (hips to toes).
+  std::vector<std::pair<std::string, double>> region_mpvpe_mm;
   std::vector<double> joint_rotation_error_deg;  // [J] mean geodesic error per joint
   // [J] the same for a constant answer, the network's mean pose Theta_m (root: the identity): how much each
   // joint moves in the clips, the error a joint that the keypoints tell nothing about would have.
