@@ -512,17 +512,17 @@ Vec3 refine_frame(const KeypointBody& body, const RefineSetup& su, const Keypoin
   return robust_translation(K, ws.pose.keypoints.data(), y, w0, 2, opt.inlier_m);
 }
 
-}  // namespace
-
-PoseRefine refine_pose(const KeypointBody& body, int64_t F, const float* rotations, const std::vector<float>& betas,
-                       const float* keypoints, const float* weight, const PoseRefineOptions& opt) {
+// refine_pose with the refined rotations written to `refined` [F, J, 3, 3], which may be `rotations` (each frame
+// reads its start before it writes its answer, and the probe fit runs before any frame is written).
+PoseRefine refine_pose_to(const KeypointBody& body, int64_t F, const float* rotations, float* refined,
+                          const std::vector<float>& betas, const float* keypoints, const float* weight,
+                          const PoseRefineOptions& opt) {
   const int64_t J = body.num_joints(), K = body.num_keypoints();
   opt.validate(J);
   check_frames(F, rotations, keypoints, weight, "refine_pose");
   check_betas(body, betas, "refine_pose");
   PoseRefine out;
   out.prior = opt.prior;
-  out.rotations.resize(F * J * 9);
   out.trans.resize(F * 3);
   out.keypoints.resize(F * K * 3);
   if (F == 0) return out;
@@ -563,7 +563,7 @@ PoseRefine refine_pose(const KeypointBody& body, int64_t F, const float* rotatio
     for (int64_t f = 0; f < F; ++f) {
       const float *y = keypoints + f * K * 3, *w0 = weight + f * K;
       const Vec3 t = refine_frame(body, su, skin, rotations + f * J * 9, y, w0, out.prior, opt, ws);
-      for (int64_t j = 0; j < J; ++j) store(ws.R[j], out.rotations.data() + (f * J + j) * 9);
+      for (int64_t j = 0; j < J; ++j) store(ws.R[j], refined + (f * J + j) * 9);
       for (int c = 0; c < 3; ++c) out.trans[f * 3 + c] = static_cast<float>(t[c]);
       for (int64_t k = 0; k < K; ++k)
         for (int c = 0; c < 3; ++c)
@@ -571,6 +571,22 @@ PoseRefine refine_pose(const KeypointBody& body, int64_t F, const float* rotatio
     }
   }
   return out;
+}
+
+}  // namespace
+
+PoseRefine refine_pose(const KeypointBody& body, int64_t F, const float* rotations, const std::vector<float>& betas,
+                       const float* keypoints, const float* weight, const PoseRefineOptions& opt) {
+  std::vector<float> refined(std::max<int64_t>(F, 0) * body.num_joints() * 9);
+  PoseRefine out = refine_pose_to(body, F, rotations, refined.data(), betas, keypoints, weight, opt);
+  out.rotations = std::move(refined);
+  return out;
+}
+
+PoseRefine refine_pose_in_place(const KeypointBody& body, int64_t F, float* rotations,
+                                const std::vector<float>& betas, const float* keypoints, const float* weight,
+                                const PoseRefineOptions& opt) {
+  return refine_pose_to(body, F, rotations, rotations, betas, keypoints, weight, opt);
 }
 
 }  // namespace skelformer::runtime

@@ -64,5 +64,10 @@ struct PoseRefine {
 /// R_ref = `rotations` (the start), w = weight down-weighted beyond inlier_m.
 PoseRefine refine_pose(const KeypointBody& body, int64_t F, const float* rotations, const std::vector<float>& betas,
                        const float* keypoints, const float* weight, const PoseRefineOptions& options);
+/// The same answer with `rotations` [F, J, 3, 3] refined in place (the result's `rotations` is empty): no second
+/// copy of a long sequence's rotations (docs/memory.md).
+PoseRefine refine_pose_in_place(const KeypointBody& body, int64_t F, float* rotations,
+                                const std::vector<float>& betas, const float* keypoints, const float* weight,
+                                const PoseRefineOptions& options);
 
 }  // namespace skelformer::runtime

@@ -373,6 +373,22 @@ TEST(Fits, ResultsDoNotDependOnTheThreadCount) {
   EXPECT_TRUE(one == three);
 }
 
+TEST(Fits, PoseRefinementInPlaceGivesTheSameAnswer) {
+  const int64_t F = 60;
+  auto s = scene(subset(), F, 13, 0.02);
+  auto b = floats(s.betas);
+  const auto copy = rt::refine_pose(kbody(), F, data(s.net), b, data(s.keypoints), data(s.weight), {});
+  std::vector<float> rotations = floats(s.net);
+  const auto in_place =
+      rt::refine_pose_in_place(kbody(), F, rotations.data(), b, data(s.keypoints), data(s.weight), {});
+  EXPECT_TRUE(in_place.rotations.empty());
+  EXPECT_TRUE(rotations == copy.rotations);
+  EXPECT_TRUE(in_place.trans == copy.trans);
+  EXPECT_TRUE(in_place.keypoints == copy.keypoints);
+  EXPECT_EQ(in_place.prior, copy.prior);
+  EXPECT_EQ(in_place.noise_m, copy.noise_m);
+}
+
 // The whole solve gives the same bits whatever the heap looked like when the solver was built and whatever the
 // thread count: Eigen's vectorised kernels split a sum at the first aligned element, so storage of unknown
 // alignment (the weights once were) made the last bits depend on, say, the length of the output path.

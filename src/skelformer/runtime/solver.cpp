@@ -164,8 +164,7 @@ SolveOutput Solver::solve(std::vector<float> keypoints_vec, std::vector<float> c
     pr.adaptive_prior = opt.pose_prior == 0;
     if (!pr.adaptive_prior) pr.prior = opt.pose_prior;
     pr.joints = opt.refine_hands ? J : kBodyJoints;
-    PoseRefine refined = refine_pose(*body_, F, rotations.data(), betas, kp.data(), weight.data(), pr);
-    rotations = std::move(refined.rotations);
+    PoseRefine refined = refine_pose_in_place(*body_, F, rotations.data(), betas, kp.data(), weight.data(), pr);
     trans = std::move(refined.trans);
     answer_kp = std::move(refined.keypoints);
     r.noise_m = refined.noise_m;
@@ -178,19 +177,11 @@ SolveOutput Solver::solve(std::vector<float> keypoints_vec, std::vector<float> c
         for (int d = 0; d < 3; ++d) answer_kp[(f * K + k) * 3 + d] += trans[f * 3 + d];
   }
   clock.lap("pose refinement");
-  // 6. Axis-angle poses, the keypoint error per frame, and the posed joints (trans added).
-  r.poses.resize(F * J * 3);
+  // 6. The keypoint error per frame; then, with the keypoints freed, axis-angle poses and the posed joints (trans
+  // added).
   r.keypoint_error.resize(F);
-  r.joint_positions.resize(F * J * 3);
-  body_->pose(F, rotations.data(), skin, r.joint_positions.data(), nullptr);
 #pragma omp parallel for schedule(static)
   for (int64_t f = 0; f < F; ++f) {
-    for (int64_t j = 0; j < J; ++j) {
-      const Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> R(rotations.data() + (f * J + j) * 9);
-      const Vec3 aa = matrix_to_axis_angle(R.cast<double>());
-      for (int d = 0; d < 3; ++d) r.poses[(f * J + j) * 3 + d] = aa[d];
-      for (int d = 0; d < 3; ++d) r.joint_positions[(f * J + j) * 3 + d] += trans[f * 3 + d];
-    }
     double sum = 0;
     int n = 0;
     for (int64_t k = 0; k < K; ++k) {
@@ -202,6 +193,22 @@ SolveOutput Solver::solve(std::vector<float> keypoints_vec, std::vector<float> c
       ++n;
     }
     r.keypoint_error[f] = n > 0 ? static_cast<float>(sum / n) : std::numeric_limits<float>::quiet_NaN();
+  }
+  std::vector<float>().swap(answer_kp);
+  std::vector<float>().swap(kp);
+  std::vector<float>().swap(weight);
+  std::vector<uint8_t>().swap(vis);
+  r.poses.resize(F * J * 3);
+  r.joint_positions.resize(F * J * 3);
+  body_->pose(F, rotations.data(), skin, r.joint_positions.data(), nullptr);
+#pragma omp parallel for schedule(static)
+  for (int64_t f = 0; f < F; ++f) {
+    for (int64_t j = 0; j < J; ++j) {
+      const Eigen::Map<const Eigen::Matrix<float, 3, 3, Eigen::RowMajor>> R(rotations.data() + (f * J + j) * 9);
+      const Vec3 aa = matrix_to_axis_angle(R.cast<double>());
+      for (int d = 0; d < 3; ++d) r.poses[(f * J + j) * 3 + d] = aa[d];
+      for (int d = 0; d < 3; ++d) r.joint_positions[(f * J + j) * 3 + d] += trans[f * 3 + d];
+    }
   }
   r.shape.assign(betas.begin(), betas.end());
   r.trans = std::move(trans);
