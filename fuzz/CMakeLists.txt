@@ -15,7 +15,8 @@ set(SF_FUZZ_PARSER_SOURCES
   io/calibration_io.cpp io/keypoints2d_io.cpp io/keypoints3d_io.cpp io/trc_io.cpp io/bvh_io.cpp io/motion_io.cpp
   io/body_model_io.cpp
   detect/tfjs_model.cpp detect/tfjs_attr.cpp
-  ik/weights.cpp runtime/weights_file.cpp runtime/skelformer_options.cpp runtime/network.cpp)
+  ik/weights.cpp runtime/weights_file.cpp runtime/skelformer_options.cpp runtime/network.cpp
+  runtime/attention_kernel.cpp)
 list(TRANSFORM SF_FUZZ_PARSER_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/src/skelformer/)
 file(GLOB SF_FUZZ_TARGET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
 list(REMOVE_ITEM SF_FUZZ_TARGET_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_support.cpp)
