@@ -1,25 +1,14 @@
 // Small helpers of the fits (fits.cpp) and the pose refinement (pose_refinement.cpp); internal to sf_runtime.
+// The array conversions they use (mat3_from, vec3_from, store) are in rotation3.h.
 #pragma once
 #include <cstdint>
 #include <vector>
 
 #include "skelformer/core/check.h"
 #include "skelformer/runtime/keypoint_body.h"
+#include "skelformer/runtime/rotation3.h"
 
 namespace skelformer::runtime::fit_detail {
-
-inline Mat3 mat3_from(const float* p) {
-  Mat3 m;
-  m << p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8];
-  return m;
-}
-
-inline void store(const Mat3& m, float* p) {
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) p[r * 3 + c] = static_cast<float>(m(r, c));
-}
-
-inline Vec3 vec3_from(const float* p) { return Vec3(p[0], p[1], p[2]); }
 
 inline void check_frames(int64_t F, const void* rotations, const void* keypoints, const void* weight, const char* fn) {
   SF_THROW_IF(F < 0, "{}: F must be >= 0, got {}", fn, F);

@@ -15,14 +15,6 @@ void check_size(const char* name, size_t have, int64_t expected, const char* sha
               name, have, expected, shape);
 }
 
-Mat3 mat3_from(const float* p) {
-  Mat3 m;
-  m << p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8];
-  return m;
-}
-
-Vec3 vec3_from(const float* p) { return Vec3(p[0], p[1], p[2]); }
-
 }  // namespace
 
 KeypointBody::KeypointBody(const BodyArrays& b, const std::string& layout)

@@ -10,6 +10,18 @@ namespace skelformer::runtime {
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 
+/// A row-major float [3, 3] / [3] array as double, and back.
+inline Mat3 mat3_from(const float* p) {
+  Mat3 m;
+  m << p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8];
+  return m;
+}
+inline void store(const Mat3& m, float* p) {
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) p[r * 3 + c] = static_cast<float>(m(r, c));
+}
+inline Vec3 vec3_from(const float* p) { return Vec3(p[0], p[1], p[2]); }
+
 /// Rodrigues: axis-angle [3] -> rotation, with the Taylor series below 1e-2 rad.
 Mat3 axis_angle_to_matrix(const Vec3& aa);
 /// Rotation -> axis-angle with angle in [0, pi] (through the quaternion, accurate near 0 and pi).

@@ -28,14 +28,14 @@ EvalMetrics evaluate_solver(const IkSolver& solver, const std::vector<PoseClip>&
   auto shown = torch::ones({static_cast<int64_t>(kp_names.size())}, torch::kBool);
   if (!opt.hide_part.empty())
     for (int k : body_part_keypoints(kp_names, opt.hide_part)) shown[k] = false;
-  auto body_vertex = std::get<1>(body.weights.max(1)).lt(22).cpu();
+  const auto vertex_joint = std::get<1>(body.weights.max(1)).cpu();  // [V] the joint of largest weight
+  auto body_vertex = vertex_joint.lt(22);
   auto body_vertex_f = body_vertex.to(torch::kDouble);
   const double n_body_vertices = body_vertex_f.sum().item<double>();
   // Body regions by the vertex's joint (SMPL+H order): region r's vertices are region_mask[r] [V].
   const std::pair<const char*, std::vector<int64_t>> regions[] = {
       {"torso", {0, 3, 6, 9, 13, 14}}, {"head", {12, 15}}, {"arms", {16, 17, 18, 19}}, {"hands", {20, 21}},
       {"legs", {1, 2, 4, 5, 7, 8, 10, 11}}};
-  const auto vertex_joint = std::get<1>(body.weights.max(1)).cpu();
   std::vector<at::Tensor> region_mask;
   std::vector<double> region_count, region_sum(std::size(regions), 0.0);
   for (const auto& [name, joints] : regions) {
